@@ -1,0 +1,130 @@
+"""The `workbench` command as a user meets it: help, version, simulate, inspect, and one-line errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from workbench import __version__
+from workbench.cli import main
+
+
+def run(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "workbench", *argv], capture_output=True, text=True, timeout=300)
+
+
+def test_help_lists_subcommands_and_version():
+    res = run("--help")
+    assert res.returncode == 0
+    for sub in ("simulate", "inspect"):
+        assert sub in res.stdout
+    res = run("--version")
+    assert res.returncode == 0 and __version__ in res.stdout
+
+
+def test_simulate_list(capsys):
+    assert main(["simulate", "--list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("concrete", "grass", "marble_rocks", "pebble_pavement", "bush", "mud", "env1", "env2", "env3"):
+        assert name in out
+
+
+def test_simulate_then_inspect(tmp_path):
+    out = tmp_path / "walk.bag"
+    res = run("simulate", "mud", "--out", str(out), "--duration", "2", "--seed", "4")
+    assert res.returncode == 0, res.stderr
+    assert out.exists() and (tmp_path / "walk.bag.workbench.json").exists()
+    assert "%" in res.stderr, "a progress bar is shown unless --quiet"
+    res = run("inspect", str(out), "--json")
+    assert res.returncode == 0, res.stderr
+    info = json.loads(res.stdout)
+    assert info["format"] == "bag" and info["profile"] == "ros1"
+    topics = {t["name"]: t for t in info["topics"]}
+    assert abs(topics["/vectornav/IMU"]["rate_hz"] - 200) < 4
+    assert info["metadata"]["workbench.simulation"]["scenario"] == "mud"
+    table = run("inspect", str(out)).stdout
+    assert "/spot/status/feet" in table and "spot_msgs/msg/FootStateArray" in table
+
+
+def one_line_error(res: subprocess.CompletedProcess, *fragments: str) -> None:
+    assert res.returncode != 0
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, res.stderr
+    assert "Traceback" not in res.stderr
+    for frag in fragments:
+        assert frag in lines[0], lines[0]
+
+
+def test_simulate_bad_input(tmp_path):
+    one_line_error(run("simulate", "lava", "--out", str(tmp_path / "x.mcap"), "--quiet"), "lava")
+    existing = tmp_path / "exists.mcap"
+    existing.write_bytes(b"keep me")
+    one_line_error(run("simulate", "grass", "--out", str(existing), "--quiet"), "exists.mcap", "--force")
+    assert existing.read_bytes() == b"keep me"
+    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "no" / "x.mcap"), "--quiet"), "does not exist")
+    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "d.mcap"), "--duration", "-1", "--quiet"), "duration")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[rig]\nwidht = 3\n")
+    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "y.mcap"), "--config", str(bad), "--quiet"),
+                   "bad.toml", "widht")
+    bad.write_text("[rig\n")
+    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "y.mcap"), "--config", str(bad), "--quiet"),
+                   "bad.toml", "TOML")
+    assert not [p for p in os.listdir(tmp_path) if p not in ("exists.mcap", "bad.toml")], "nothing half-written"
+
+
+def test_simulate_config_changes_camera(tmp_path):
+    cfg = tmp_path / "cam.toml"
+    cfg.write_text("[rig]\nwidth = 320\nheight = 240\nhfov_deg = 70.0\n[topics]\ncamera = \"/front/image/compressed\"\n")
+    out = tmp_path / "c.mcap"
+    assert main(["simulate", "concrete", "--out", str(out), "--duration", "1", "--config", str(cfg), "--quiet"]) == 0
+    from workbench.ros.reader import open_recording
+
+    rec = open_recording(out)
+    info = next(m.msg for m in rec.messages(["/camera/rgb/camera_info"]))
+    assert (info.width, info.height) == (320, 240)
+    assert "/front/image/compressed" in {t.name for t in rec.topics}
+
+
+@pytest.mark.parametrize("content", [b"", b"\x00garbage" * 100], ids=["empty", "random"])
+def test_inspect_rejects_non_recordings(tmp_path, content):
+    bad = tmp_path / "not_a_log.mcap"
+    bad.write_bytes(content)
+    one_line_error(run("inspect", str(bad)), "not_a_log.mcap")
+
+
+def test_inspect_truncated_reports_what_it_read(make_recording, tmp_path):
+    from mcap.writer import Writer
+
+    src = make_recording("grass", duration=3.0)
+    from workbench.ros.reader import open_recording
+
+    # Re-chunk small so that a cut leaves complete chunks before it.
+    small = tmp_path / "small_chunks.mcap"
+    rec = open_recording(src)
+    with open(small, "wb") as f:
+        w = Writer(f, chunk_size=64 * 1024)
+        w.start(profile="ros2", library="test")
+        from mcap.reader import make_reader
+
+        with open(src, "rb") as g:
+            reader = make_reader(g)
+            ids = {}
+            for schema, channel, message in reader.iter_messages():
+                if channel.id not in ids:
+                    sid = w.register_schema(schema.name, schema.encoding, schema.data)
+                    ids[channel.id] = w.register_channel(channel.topic, channel.message_encoding, sid)
+                w.add_message(ids[channel.id], message.log_time, message.data, message.publish_time)
+        w.finish()
+    assert rec.topics
+    data = small.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 6 // 10])
+    res = run("inspect", str(cut))
+    assert res.returncode != 0
+    assert "/vectornav/IMU" in res.stdout, "what could be read is shown"
+    assert "truncated" in res.stderr and "Traceback" not in res.stderr

@@ -1,0 +1,49 @@
+"""The committed sample recordings: the manifest is true, and the simulator still makes the same bytes."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shlex
+from pathlib import Path
+
+import pytest
+
+from workbench.cli import main
+from workbench.ros.reader import open_recording
+
+ROOT = Path(__file__).resolve().parents[1] / "recordings"
+MANIFEST = json.loads((ROOT / "manifest.json").read_text())
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_manifest_matches_files_and_size_budget():
+    total = 0
+    for entry in MANIFEST["recordings"]:
+        path = ROOT / entry["file"]
+        assert sha256(path) == entry["sha256"], f"{entry['file']} differs from its manifest entry"
+        total += path.stat().st_size
+        rec = open_recording(path)
+        meta = rec.metadata["workbench.simulation"]
+        assert meta["scenario"] == entry["scenario"] and meta["seed"] == str(entry["seed"])
+        assert abs(float(meta["duration_s"]) - entry["duration_s"]) < 0.01
+    assert total <= 40e6
+    scenes = {(e["scenario"], e["lighting"]) for e in MANIFEST["recordings"]}
+    assert {("concrete", "day"), ("grass", "day"), ("marble_rocks", "day"), ("pebble_pavement", "day"),
+            ("grass", "night"), ("mud", "day")} <= scenes
+    assert {"mcap", "bag"} <= {e["format"] for e in MANIFEST["recordings"]}
+
+
+def test_regenerating_a_recording_gives_the_same_bytes(tmp_path):
+    entry = min(MANIFEST["recordings"], key=lambda e: e["size_bytes"])
+    argv = shlex.split(entry["command"].replace("--out recordings/", f"--out {tmp_path}/"))
+    assert main(argv[1:]) == 0
+    assert sha256(tmp_path / entry["file"]) == entry["sha256"]
+
+
+@pytest.mark.parametrize("entry", [e for e in MANIFEST["recordings"] if "sidecar" in e], ids=lambda e: e["file"])
+def test_bag_sidecars_match(entry):
+    assert sha256(ROOT / entry["sidecar"]["file"]) == entry["sidecar"]["sha256"]

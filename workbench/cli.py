@@ -1,0 +1,150 @@
+"""The `workbench` command: a thin argparse layer over the package's plain functions."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import WorkbenchError
+
+
+def _progress(quiet: bool, total: float, unit: str, desc: str):
+    """A tqdm bar (rate and ETA) on stderr, or None when quiet."""
+    if quiet:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit=unit, desc=desc, dynamic_ncols=True, leave=False,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} {unit} [{elapsed}<{remaining}, {rate_fmt}]")
+
+
+def _check_out(path: Path, force: bool) -> None:
+    if path.exists() and not force:
+        raise WorkbenchError("already exists (use --force to overwrite)", path)
+    if not path.parent.exists():
+        raise WorkbenchError("output folder does not exist", path.parent)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .sim.scenarios import SCENARIOS
+    from .sim.simulate import SimConfig, plan, simulate
+
+    if args.list:
+        width = max(map(len, SCENARIOS))
+        for name, sc in SCENARIOS.items():
+            print(f"{name:<{width}}  {sc.description}")
+        return 0
+    if not args.scenario or not args.out:
+        raise WorkbenchError("simulate needs SCENARIO and --out PATH (or --list)")
+    out = Path(args.out)
+    _check_out(out, args.force)
+    fmt = args.format or ("bag" if out.suffix == ".bag" else "mcap")
+    config = SimConfig(args.scenario)
+    if args.config:
+        from .config import from_dict, load_toml
+
+        try:
+            config = from_dict(SimConfig, load_toml(args.config), config)
+        except ValueError as e:
+            raise WorkbenchError(str(e), args.config) from None
+    overrides = {"scenario": args.scenario, "format": fmt, "seed": args.seed, "lighting": args.lighting}
+    if args.duration is not None:
+        overrides["duration"] = args.duration
+    if args.shadows:
+        overrides["shadows"] = True
+    if args.jpeg_quality is not None:
+        if not 1 <= args.jpeg_quality <= 100:
+            raise WorkbenchError(f"--jpeg-quality must be 1-100, not {args.jpeg_quality}")
+        overrides["rig"] = dataclasses.replace(config.rig, jpeg_quality=args.jpeg_quality)
+    config = dataclasses.replace(config, **overrides)
+    try:
+        sim = plan(config)
+    except ValueError as e:
+        raise WorkbenchError(str(e)) from None
+    bar = _progress(args.quiet, sim.duration, "sim s", f"simulate {config.scenario}")
+
+    def progress(frac: float) -> None:
+        if bar is not None:
+            bar.update(frac * sim.duration - bar.n)
+
+    try:
+        simulate(config, out, progress=progress, sim=sim)
+    finally:
+        if bar is not None:
+            bar.close()
+    if not args.quiet:
+        print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {config.format}, {config.scenario}, "
+              f"{config.lighting}, seed {config.seed})")
+    return 0
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from .ros.inspect import format_inspect, format_summary, inspect_recording
+
+    infos = [inspect_recording(path) for path in args.recordings]
+    if args.json:
+        print(json.dumps(infos[0] if len(infos) == 1 else infos, indent=2, default=str))
+    elif len(infos) == 1:
+        print(format_inspect(infos[0]))
+    else:
+        print(format_summary(infos))
+    damaged = False
+    for info in infos:
+        for w in info["warnings"]:
+            print(f"workbench inspect: warning: {info['path']}: {w}", file=sys.stderr)
+            # A damaged recording is shown as far as it could be read; the exit status says it is damaged.
+            damaged |= w.startswith("truncated")
+    return 1 if damaged else 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="workbench",
+        description="Offline, log-driven workbench for preference-aligned terrain navigation on legged robots.")
+    p.add_argument("--version", action="version", version=f"workbench {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    s = sub.add_parser("simulate", help="write a Spot-like recording of a walk over a simulated terrain world",
+                       description="Write a Spot-like recording (MCAP or ROS1 bag) of a walk over a terrain world.")
+    s.add_argument("scenario", nargs="?", help="scenario name (see --list)")
+    s.add_argument("--out", help="output recording path (.mcap or .bag)")
+    s.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    s.add_argument("--format", choices=("mcap", "mcap-ros1", "bag"),
+                   help="mcap: ROS2 CDR (default); mcap-ros1: ROS1 profile; bag: ROS1 bag (default for .bag)")
+    s.add_argument("--duration", type=float, help="seconds to record (default: the scenario's)")
+    s.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    s.add_argument("--lighting", choices=("day", "overcast", "night"), default="day")
+    s.add_argument("--shadows", action="store_true", help="cast tree shadows over the ground")
+    s.add_argument("--jpeg-quality", type=int, help="JPEG quality of camera frames (default 70)")
+    s.add_argument("--config", help="TOML file overriding simulator settings (tables rig, robot, rates, topics)")
+    s.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    s.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    s.set_defaults(func=cmd_simulate)
+
+    i = sub.add_parser("inspect", help="summarise a recording: format, duration, topics, rates, metadata",
+                       description="Summarise a recording like `mcap info` / `ros2 bag info`.")
+    i.add_argument("recordings", nargs="+", metavar="REC",
+                   help="an .mcap file, a ROS1 .bag, or a ROS2 bag folder; several give one line each")
+    i.add_argument("--json", action="store_true", help="print JSON instead of a table (a list for several)")
+    i.set_defaults(func=cmd_inspect)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return args.func(args)
+    except WorkbenchError as e:
+        print(f"workbench {args.command}: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"workbench {args.command}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,58 @@
+"""Fill configuration dataclasses from TOML tables, rejecting keys the dataclass does not have."""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+from .errors import WorkbenchError
+
+T = TypeVar("T")
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise WorkbenchError("no such file", path) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise WorkbenchError(f"not valid TOML: {e}", path) from None
+
+
+def from_dict(cls: type[T], data: dict[str, Any], base: T | None = None, where: str = "") -> T:
+    """A `cls` instance: `base` (or the defaults) with the values of `data` replaced, nested tables included."""
+    hints = typing.get_type_hints(cls)
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    base = base if base is not None else cls()
+    changes = {}
+    for key, value in data.items():
+        if key not in known:
+            raise ValueError(f"unknown setting {where}{key!r}; known: {', '.join(known)}")
+        hint = hints[key]
+        current = getattr(base, key)
+        if dataclasses.is_dataclass(current):
+            if not isinstance(value, dict):
+                raise ValueError(f"setting {where}{key!r} must be a table")
+            changes[key] = from_dict(type(current), value, current, f"{where}{key}.")
+        else:
+            changes[key] = _coerce(value, hint, f"{where}{key}")
+    return dataclasses.replace(base, **changes)
+
+
+def _coerce(value: Any, hint: Any, name: str) -> Any:
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        return tuple(value)
+    allowed = typing.get_args(hint) if origin in (typing.Union, getattr(__import__("types"), "UnionType")) else (hint,)
+    if value is None and type(None) in allowed:
+        return None
+    for t in allowed:
+        if t is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+        if isinstance(t, type) and isinstance(value, t):
+            return value
+    raise ValueError(f"setting {name!r} has the wrong type ({type(value).__name__})")

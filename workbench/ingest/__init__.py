@@ -1,0 +1,1 @@
+"""Recordings in, labeled paired vision/proprio samples out."""

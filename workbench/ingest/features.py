@@ -1,0 +1,74 @@
+"""Proprioceptive window features: per-channel statistics and log power in fixed frequency bands.
+
+Every channel is resampled to a fixed rate before this, so the vector is independent of message rates and of
+the window's phase: the same terrain gives the same features whatever the driver published.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import signal
+
+
+@dataclass(frozen=True)
+class FeatureConfig:
+    window_s: float = 2.0  # history before the robot stands on the patch, s (the paper)
+    inertial_rate_hz: float = 200.0  # IMU channels resampled to this, Hz
+    slow_rate_hz: float = 24.0  # joint and foot channels resampled to this, Hz
+    # Band edges (Hz) of the log power spectral density per channel, for each rate.
+    inertial_bands: tuple[float, ...] = (0.5, 1.5, 3.0, 5.0, 8.0, 12.0, 20.0, 35.0, 60.0, 100.0)
+    slow_bands: tuple[float, ...] = (0.5, 1.5, 3.0, 5.0, 8.0, 12.0)
+    stats: tuple[str, ...] = ("mean", "std")  # statistics of centre and spread per channel
+
+
+# Channel groups and names, in vector order. Feet are optional: ROS2 Spot drivers publish no terrain state.
+INERTIAL = ("ang_vel_x", "ang_vel_y", "lin_acc_z")
+JOINTS = tuple(f"{leg}_{j}_{q}" for q in ("pos", "vel") for leg in ("front_left", "front_right", "rear_left", "rear_right")
+               for j in ("hip_x", "hip_y", "knee"))
+FEET = ("pen_mean_fl", "pen_mean_fr", "pen_mean_rl", "pen_mean_rr", "contact_fraction", "slip")
+GROUPS = {"inertial": INERTIAL, "joints": JOINTS, "feet": FEET}
+
+
+def _band_names(bands: tuple[float, ...]) -> list[str]:
+    return [f"psd_{lo:g}-{hi:g}Hz" for lo, hi in zip(bands[:-1], bands[1:])]
+
+
+def feature_names(cfg: FeatureConfig, groups: tuple[str, ...] = ("inertial", "joints", "feet")) -> list[str]:
+    names = []
+    for g in groups:
+        bands = cfg.inertial_bands if g == "inertial" else cfg.slow_bands
+        for ch in GROUPS[g]:
+            names += [f"{g}.{ch}.{s}" for s in cfg.stats] + [f"{g}.{ch}.{b}" for b in _band_names(bands)]
+    return names
+
+
+def channel_features(x: np.ndarray, rate: float, bands: tuple[float, ...], stats: tuple[str, ...]) -> np.ndarray:
+    """(C * (len(stats) + len(bands) - 1),) features of a window `x` of shape (n, C) sampled at `rate`."""
+    out = []
+    if "mean" in stats:
+        out.append(x.mean(0))
+    if "std" in stats:
+        out.append(x.std(0))
+    if "median" in stats:
+        out.append(np.median(x, 0))
+    nper = min(len(x), int(rate))  # 1 s segments: 1 Hz resolution, averaged over the window
+    f, pxx = signal.welch(x, fs=rate, nperseg=nper, axis=0, detrend="constant")
+    for lo, hi in zip(bands[:-1], bands[1:]):
+        sel = (f >= lo) & (f < hi)
+        if not sel.any():  # a band narrower than the resolution takes its nearest bin
+            sel = np.abs(f - (lo + hi) / 2) == np.abs(f - (lo + hi) / 2).min()
+        out.append(np.log(pxx[sel].mean(0) + 1e-10))
+    feats = np.stack(out, 1)  # (C, n_features_per_channel)
+    return feats.ravel()
+
+
+def window_features(inertial: np.ndarray, joints: np.ndarray, feet: np.ndarray | None, cfg: FeatureConfig) -> np.ndarray:
+    """The feature vector of one window: inertial (n_i, 3) at the inertial rate, joints (n_s, 24) and
+    feet (n_s, 6) or None at the slow rate."""
+    parts = [channel_features(inertial, cfg.inertial_rate_hz, cfg.inertial_bands, cfg.stats),
+             channel_features(joints, cfg.slow_rate_hz, cfg.slow_bands, cfg.stats)]
+    if feet is not None:
+        parts.append(channel_features(feet, cfg.slow_rate_hz, cfg.slow_bands, cfg.stats))
+    return np.concatenate(parts).astype(np.float32)

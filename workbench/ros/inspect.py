@@ -1,0 +1,120 @@
+"""Summarise a recording without decoding its messages: a dict for JSON and a table like `mcap info`."""
+
+from __future__ import annotations
+
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from .reader import open_recording
+
+CELL = 100  # longest metadata value shown in the table; the dict keeps it whole
+
+
+def iso_utc(ns: int | None) -> str | None:
+    """2023-11-14T22:13:20.123456789Z: nanoseconds kept, since log stamps often differ by less than 1 µs."""
+    if ns is None:
+        return None
+    sec, nsec = divmod(ns, 1_000_000_000)
+    return datetime.fromtimestamp(sec, tz=timezone.utc).strftime("%Y-%m-%dT%H:%M:%S") + f".{nsec:09d}Z"
+
+
+def _size(path: Path) -> int:
+    if path.is_dir():
+        return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+    return path.stat().st_size
+
+
+def inspect_recording(path: str | Path) -> dict[str, Any]:
+    """What is in a recording: format, time span, topics with counts and mean rates, metadata, attachments."""
+    with open_recording(path) as rec:
+        topics = []
+        for t in rec.topics:
+            span = (t.last_ns - t.first_ns) if t.count >= 2 and t.first_ns is not None else 0
+            topics.append({
+                "name": t.name, "msgtype": t.msgtype, "count": t.count,
+                # mean rate over the topic's own span; undefined for fewer than two messages or a zero span
+                "rate_hz": (t.count - 1) / (span / 1e9) if span > 0 else None,
+                "first_ns": t.first_ns, "last_ns": t.last_ns,
+            })
+        duration = (rec.end_ns - rec.start_ns) / 1e9 if rec.start_ns is not None else None
+        return {
+            "path": str(rec.path), "format": rec.format, "profile": rec.profile, "storage": rec.storage,
+            "size_bytes": _size(rec.path), "duration_s": duration,
+            "start_ns": rec.start_ns, "end_ns": rec.end_ns,
+            "start_iso": iso_utc(rec.start_ns), "end_iso": iso_utc(rec.end_ns),
+            "n_messages": sum(t.count for t in rec.topics), "topics": topics,
+            "metadata": {name: dict(values) for name, values in rec.metadata.items()},
+            "attachments": [{"name": name, "size": len(data)} for name, data in rec.attachments.items()],
+            "warnings": list(rec.warnings),
+        }
+
+
+def _human_bytes(n: int) -> str:
+    if n < 1024:
+        return f"{n} B"
+    size = n / 1024
+    for unit in ("KiB", "MiB", "GiB"):
+        if size < 1024 or unit == "GiB":
+            return f"{size:.1f} {unit}"
+        size /= 1024
+    raise AssertionError("unreachable")
+
+
+def _clip(text: str, width: int = CELL) -> str:
+    text = " ".join(str(text).split())  # a multi-line value would break the table
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
+def _table(rows: list[list[str]], right: set[int]) -> list[str]:
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+
+    def cell(i: int, text: str) -> str:
+        return text.rjust(widths[i]) if i in right else text.ljust(widths[i])
+
+    return ["  " + "  ".join(cell(i, text) for i, text in enumerate(row)).rstrip() for row in rows]
+
+
+def format_inspect(info: dict[str, Any]) -> str:
+    """The readable form of `inspect_recording`'s dict."""
+    kind = info["format"] + (f" ({info['storage']})" if info.get("storage") else "")
+    lines = [
+        f"path:        {info['path']}",
+        f"format:      {kind}, profile {info['profile']}",
+        f"size:        {_human_bytes(info['size_bytes'])}",
+        f"messages:    {info['n_messages']}",
+    ]
+    if info["start_ns"] is not None:
+        lines += [
+            f"duration:    {info['duration_s']:.3f} s",
+            f"start:       {info['start_iso']} ({info['start_ns']})",
+            f"end:         {info['end_iso']} ({info['end_ns']})",
+        ]
+    lines.append(f"topics:      {len(info['topics'])}")
+    if info["topics"]:
+        rows = [["topic", "type", "count", "rate"]]
+        for t in info["topics"]:
+            rate = f"{t['rate_hz']:.2f} Hz" if t["rate_hz"] is not None else "-"
+            rows.append([t["name"], t["msgtype"], str(t["count"]), rate])
+        lines += _table(rows, right={2, 3})
+    lines.append(f"metadata:    {len(info['metadata'])}")
+    for name, values in info["metadata"].items():
+        lines.append(f"  {name}:")
+        lines += [f"    {key}: {_clip(value)}" for key, value in values.items()]
+    lines.append(f"attachments: {len(info['attachments'])}")
+    if info["attachments"]:
+        lines += _table([[a["name"], _human_bytes(a["size"])] for a in info["attachments"]], right={1})
+    for warning in info["warnings"]:
+        lines.append(f"warning:     {warning}")
+    return "\n".join(lines)
+
+
+def format_summary(infos: list[dict[str, Any]]) -> str:
+    """One line per recording, for `workbench inspect` over several files."""
+    rows = [["recording", "format", "duration", "messages", "scenario"]]
+    for info in infos:
+        sim = info["metadata"].get("workbench.simulation", {})
+        scene = f"{sim['scenario']} ({sim.get('lighting', '?')})" if "scenario" in sim else "-"
+        dur = f"{info['duration_s']:.1f} s" if info["duration_s"] is not None else "-"
+        rows.append([info["path"], f"{info['format']}/{info['profile']}", dur, str(info["n_messages"]), scene])
+    return "\n".join(_table(rows, right={2, 3}))

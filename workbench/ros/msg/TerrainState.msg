@@ -1,0 +1,8 @@
+# spot_msgs/TerrainState: the Spot driver's per-foot terrain estimate (ROS1 spot_ros).
+float32 ground_mu_est
+string frame_name
+geometry_msgs/Vector3 foot_slip_distance_rt_frame
+geometry_msgs/Vector3 foot_slip_velocity_rt_frame
+geometry_msgs/Vector3 ground_contact_normal_rt_frame
+float32 visual_surface_ground_penetration_mean
+float32 visual_surface_ground_penetration_std

@@ -1,0 +1,243 @@
+"""Run a scenario: path, world, proprioception and camera frames, written as a Spot-like ROS recording."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from .. import __version__
+from ..geometry import matrix_to_quat, planar_pose
+from ..ros.build import stamp
+from ..ros.topics import FRAMES, SPOT_ROS1, TopicNames
+from ..ros.writer import Attachment, RecordingWriter
+from . import robot
+from .camera import CameraRig, Renderer, lighting
+from .proprio import JOINT_NAMES, ProprioSignals, simulate_proprio
+from .scenarios import Scenario, scenario as get_scenario
+from .terrains import physics, varied
+from .world import World, build_world
+
+START_NS = 1_700_000_000 * 10**9  # recordings start at a fixed epoch so that bytes are reproducible
+
+
+@dataclass(frozen=True)
+class Rates:
+    camera: float = 15.0  # Hz, the paper's Kinect stream
+    imu: float = 200.0  # Hz, VectorNav VN100
+    joints: float = 24.0  # Hz, Spot driver
+    feet: float = 24.0  # Hz, Spot driver
+    odom: float = 20.0  # Hz, Spot driver (also /tf)
+
+
+# Transport latency between capture (header stamp) and logging, s: the log time lags the stamp.
+LATENCY = {"camera": 0.035, "imu": 0.002, "joints": 0.006, "feet": 0.008, "odom": 0.005}
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    scenario: str  # a name from `workbench simulate --list`
+    duration: float | None = None  # seconds; None: the scenario's default
+    seed: int = 0  # every random choice derives from it
+    lighting: str = "day"  # day | overcast | night
+    shadows: bool | None = None  # tree shadows; None: the scenario's default
+    format: str = "mcap"  # mcap (ROS2 CDR) | mcap-ros1 | bag (ROS1)
+    world_res: float = 0.01  # ground cell size of labels and texture, m (≤ 2 cm)
+    rig: CameraRig = field(default_factory=CameraRig)
+    robot: robot.RobotConfig = field(default_factory=robot.RobotConfig)
+    rates: Rates = field(default_factory=Rates)
+    topics: TopicNames = SPOT_ROS1
+
+
+@dataclass
+class Simulation:
+    """Everything the recording is made from, before it is written; tests use it as ground truth."""
+
+    config: SimConfig
+    scenario: Scenario
+    world: World
+    trajectory: robot.Trajectory
+    duration: float
+
+
+def plan(config: SimConfig, textured: bool = True) -> Simulation:
+    """The trajectory and world of a simulation, without rendering or writing anything."""
+    sc = get_scenario(config.scenario)
+    lighting(config.lighting)  # validate early
+    rng_path, rng_world = _rngs(config.seed)[:2]
+    duration = float(config.duration if config.duration is not None else sc.duration)
+    if not duration > 0:
+        raise ValueError(f"duration must be positive, not {duration}")
+    if sc.route:
+        traj = robot.follow(np.array(sc.route), config.robot, rng_path, max_duration=duration)
+    else:
+        traj = robot.wander(duration, sc.start, config.robot, rng_path)
+    duration = float(traj.t[-1])
+    margin = config.rig.max_range + 1.0
+    xs = list(traj.x) + [p[0] for r in sc.regions for p in r.points]
+    ys = list(traj.y) + [p[1] for r in sc.regions for p in r.points]
+    bounds = (min(xs) - margin, min(ys) - margin, max(xs) + margin, max(ys) + margin)
+    shadows = sc.shadows if config.shadows is None else config.shadows
+    strength = lighting(config.lighting).shadow_strength if shadows else 0.0
+    world = build_world(sc.background, sc.regions, bounds, config.world_res, rng_world,
+                        strength, sc.obstacles, textured)
+    return Simulation(config, sc, world, traj, duration)
+
+
+def _rngs(seed: int) -> list[np.random.Generator]:
+    """Independent streams for path, world, proprioception, camera and clocks: changing one leaves the rest."""
+    return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
+
+
+def proprioception(sim: Simulation) -> ProprioSignals:
+    """The robot's proprioceptive signals on the simulation clock, as `simulate` records them."""
+    rng = _rngs(sim.config.seed)[2]
+    table = [varied(physics(name), rng) for name in sim.world.terrains]
+    labels = sim.world.label_at(sim.trajectory.x, sim.trajectory.y)
+    return simulate_proprio(sim.trajectory, labels, table, sim.config.robot.master_rate_hz, rng)
+
+
+def _sample_times(rate: float, duration: float, rng: np.random.Generator) -> np.ndarray:
+    """Capture times: the nominal clock with sub-millisecond jitter, so strictly increasing."""
+    n = int(np.floor(duration * rate)) + 1
+    return np.arange(n) / rate + rng.uniform(-0.0004, 0.0004, n)
+
+
+def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], None] | None = None,
+             sim: Simulation | None = None) -> Path:
+    """Write the recording of `config` to `out` (atomically); `progress` gets the fraction done.
+
+    `sim` is `plan(config)`, given when the caller planned already (or altered the world, as tests do)."""
+    sim = sim if sim is not None else plan(config)
+    _, _, _, rng_cam, rng_time = _rngs(config.seed)
+    traj, world, rig, rates, topics = sim.trajectory, sim.world, config.rig, config.rates, config.topics
+    rate = config.robot.master_rate_hz
+    sig = proprioception(sim)
+
+    times = {k: _sample_times(getattr(rates, k), sim.duration, rng_time) for k in LATENCY}
+    renderer = Renderer(world, rig, lighting(config.lighting), config.robot.body_height, times["camera"], rng_cam)
+    events = np.concatenate([
+        np.stack([np.rint((times[k] + LATENCY[k]) * 1e9), np.full(len(times[k]), i), np.arange(len(times[k]))], 1)
+        for i, k in enumerate(LATENCY)
+    ]).astype(np.int64)
+    events = events[np.lexsort((events[:, 2], events[:, 1], events[:, 0]))]
+    kinds = list(LATENCY)
+
+    def interp(key: str, arr: np.ndarray) -> np.ndarray:
+        flat = arr.reshape(len(arr), -1)
+        return np.stack([np.interp(times[key], traj.t, flat[:, j]) for j in range(flat.shape[1])], 1)
+
+    def nearest(key: str, arr: np.ndarray) -> np.ndarray:
+        return arr[np.clip(np.rint(times[key] * rate).astype(int), 0, len(arr) - 1)]
+
+    unwrapped = np.unwrap(traj.yaw)
+    pose = {k: (interp(k, traj.x[:, None])[:, 0], interp(k, traj.y[:, None])[:, 0], interp(k, unwrapped[:, None])[:, 0])
+            for k in ("camera", "odom")}
+    speed_cam = interp("camera", traj.speed[:, None])[:, 0]
+    imu = (interp("imu", sig.ang_vel), interp("imu", sig.lin_acc), interp("imu", sig.orientation))
+    joints = (interp("joints", sig.joint_pos), interp("joints", sig.joint_vel), interp("joints", sig.joint_effort))
+    feet = {name: (nearest if name == "contact" else interp)("feet", getattr(sig, name))
+            for name in ("contact", "foot_pos", "ground_mu", "slip_dist", "slip_vel", "contact_normal", "pen_mean", "pen_std")}
+    odom_twist = (interp("odom", traj.speed[:, None])[:, 0], interp("odom", traj.yaw_rate[:, None])[:, 0])
+    cam = renderer.camera
+    f = FRAMES
+
+    out = Path(out)
+    with RecordingWriter(out, config.format) as writer:
+        writer.add_metadata("workbench.simulation", _sim_metadata(sim))
+        labels_png = cv2.imencode(".png", world.labels)[1].tobytes()
+        writer.add_metadata("workbench.terrain_layout", _layout_metadata(sim, labels_png))
+        writer.add_attachment(Attachment("terrain_labels.png", "image/png", labels_png))
+        t_static = START_NS
+        writer.write(topics.tf_static, "tf2_msgs/msg/TFMessage", t_static, {"transforms": [
+            _tf(t_static, f.body, f.camera_link, rig.t_body_link(config.robot.body_height)),
+            _tf(t_static, f.camera_link, f.camera_optical, np.linalg.inv(rig.t_body_link(config.robot.body_height))
+                @ rig.t_body_optical(config.robot.body_height)),
+            _tf(t_static, f.body, f.imu, np.eye(4)),
+        ]})
+        n_cam = len(times["camera"])
+        for done, (log_ns, kind_id, i) in enumerate(events):
+            kind = kinds[kind_id]
+            t_ns = START_NS + int(round(times[kind][i] * 1e9))
+            log_ns = START_NS + int(log_ns)
+            if kind == "camera":
+                x, y, yaw = (p[i] for p in pose["camera"])
+                jpeg = renderer.encode(renderer.render(i, x, y, yaw, speed_cam[i]))
+                header = {"stamp": stamp(t_ns), "frame_id": f.camera_optical}
+                writer.write(topics.camera, "sensor_msgs/msg/CompressedImage", log_ns,
+                             {"header": header, "format": "jpeg", "data": np.frombuffer(jpeg, np.uint8)})
+                writer.write(topics.camera_info, "sensor_msgs/msg/CameraInfo", log_ns, {
+                    "header": header, "height": cam.height, "width": cam.width, "distortion_model": "plumb_bob",
+                    "d": [0.0] * 5, "k": cam.k.ravel(), "r": np.eye(3).ravel(),
+                    "p": np.column_stack([cam.k, np.zeros(3)]).ravel()})
+                if progress is not None and (i % 15 == 0 or i == n_cam - 1):
+                    progress((i + 1) / n_cam)
+            elif kind == "imu":
+                w, a, q = (s[i] for s in imu)
+                writer.write(topics.imu, "sensor_msgs/msg/Imu", log_ns, {
+                    "header": {"stamp": stamp(t_ns), "frame_id": f.imu},
+                    "orientation": dict(zip("xyzw", q)), "angular_velocity": dict(zip("xyz", w)),
+                    "linear_acceleration": dict(zip("xyz", a)),
+                    "orientation_covariance": np.diag([1e-4] * 3).ravel(),
+                    "angular_velocity_covariance": np.diag([2.5e-5] * 3).ravel(),
+                    "linear_acceleration_covariance": np.diag([1.6e-3] * 3).ravel()})
+            elif kind == "joints":
+                writer.write(topics.joints, "sensor_msgs/msg/JointState", log_ns, {
+                    "header": {"stamp": stamp(t_ns), "frame_id": f.body}, "name": list(JOINT_NAMES),
+                    "position": joints[0][i], "velocity": joints[1][i], "effort": joints[2][i]})
+            elif kind == "feet":
+                writer.write(topics.feet, "spot_msgs/msg/FootStateArray", log_ns, {"states": [
+                    {"foot_position_rt_body": dict(zip("xyz", feet["foot_pos"][i].reshape(4, 3)[k])),
+                     "contact": int(feet["contact"][i][k]),
+                     "terrain": {"ground_mu_est": feet["ground_mu"][i][k], "frame_name": f.odom,
+                                 "foot_slip_distance_rt_frame": dict(zip("xyz", feet["slip_dist"][i].reshape(4, 3)[k])),
+                                 "foot_slip_velocity_rt_frame": dict(zip("xyz", feet["slip_vel"][i].reshape(4, 3)[k])),
+                                 "ground_contact_normal_rt_frame": dict(zip("xyz", feet["contact_normal"][i].reshape(4, 3)[k])),
+                                 "visual_surface_ground_penetration_mean": feet["pen_mean"][i][k],
+                                 "visual_surface_ground_penetration_std": feet["pen_std"][i][k]}}
+                    for k in range(4)]})
+            else:
+                x, y, yaw = (p[i] for p in pose["odom"])
+                t_body = planar_pose(x, y, yaw, config.robot.body_height)
+                tf = _tf(t_ns, f.odom, f.body, t_body)
+                writer.write(topics.odom, "nav_msgs/msg/Odometry", log_ns, {
+                    "header": tf["header"], "child_frame_id": f.body,
+                    "pose": {"pose": {"position": tf["transform"]["translation"], "orientation": tf["transform"]["rotation"]},
+                             "covariance": np.diag([1e-3] * 6).ravel()},
+                    "twist": {"twist": {"linear": {"x": odom_twist[0][i]}, "angular": {"z": odom_twist[1][i]}},
+                              "covariance": np.diag([1e-3] * 6).ravel()}})
+                writer.write(topics.tf, "tf2_msgs/msg/TFMessage", log_ns, {"transforms": [tf]})
+    return out
+
+
+def _tf(t_ns: int, parent: str, child: str, t: np.ndarray) -> dict:
+    return {"header": {"stamp": stamp(t_ns), "frame_id": parent}, "child_frame_id": child,
+            "transform": {"translation": dict(zip("xyz", t[:3, 3])), "rotation": dict(zip("xyzw", matrix_to_quat(t[:3, :3])))}}
+
+
+def _sim_metadata(sim: Simulation) -> dict[str, str]:
+    c = sim.config
+    return {
+        "scenario": c.scenario, "seed": str(c.seed), "lighting": c.lighting,
+        "shadows": str(sim.scenario.shadows if c.shadows is None else c.shadows).lower(),
+        "duration_s": f"{sim.duration:.3f}", "format": c.format, "workbench_version": __version__,
+        "start_time_ns": str(START_NS),
+        "camera_rig": json.dumps(asdict(c.rig), sort_keys=True), "robot": json.dumps(asdict(c.robot), sort_keys=True),
+        "rates": json.dumps(asdict(c.rates), sort_keys=True),
+    }
+
+
+def _layout_metadata(sim: Simulation, labels_png: bytes) -> dict[str, str]:
+    w, sc = sim.world, sim.scenario
+    return {
+        "terrains": json.dumps(list(w.terrains)), "origin_x": repr(float(w.origin[0])), "origin_y": repr(float(w.origin[1])),
+        "resolution_m": repr(float(w.res)), "width": str(w.labels.shape[1]), "height": str(w.labels.shape[0]),
+        "background": sc.background, "regions": json.dumps([asdict(r) for r in sc.regions]),
+        "goal": json.dumps(sc.goal), "obstacles": json.dumps(sc.obstacles),
+        "labels_attachment": "terrain_labels.png", "labels_sha256": hashlib.sha256(labels_png).hexdigest(),
+    }

@@ -1,0 +1,328 @@
+"""Procedural top-down ground textures (concrete, grass, rocks, pebbles, bush, mud) and tree-shadow masks.
+Feature sizes are given in metres and converted with res_m, so textures look alike at any resolution."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+TERRAIN_NAMES: tuple[str, ...] = ("concrete", "grass", "marble_rocks", "pebble_pavement", "bush", "mud")
+
+_F32 = np.float32
+_CUBIC = 1.0 / 0.856  # cubic upsampling of an iid N(0,1) grid leaves std ~0.856
+_U8_STD = 73.9  # std of uniform bytes 0..255
+
+
+def _grid(rng, shape, gain):
+    """Random lattice values with std gain/0.856, pre-compensating the smoothing of cubic upsampling."""
+    g = rng.random(shape, dtype=_F32)  # uniform lattices look the same as normal ones and draw 6x faster
+    k = gain * _CUBIC * math.sqrt(12.0)
+    return cv2.addWeighted(g, k, g, 0.0, -0.5 * k, dst=g)
+
+
+def _fbm(rng: np.random.Generator, shape, res: float, octaves) -> np.ndarray:
+    """Unit-std value noise summing (scale_m, weight) octaves; fresh random grids keep it aperiodic.
+
+    Octaves coarser than a pixel are summed on the finest octave's small grid and upsampled once,
+    because full-resolution resizes dominate the cost otherwise."""
+    h, w = shape
+    norm = 1.0 / math.sqrt(sum(wt * wt for _, wt in octaves))
+    grid_oct = sorted(((s, wt) for s, wt in octaves if s / res > 1.25), reverse=True)
+    pix_w = math.sqrt(sum(wt * wt for s, wt in octaves if s / res <= 1.25)) * norm
+    out = None
+    if grid_oct:
+        cell = grid_oct[-1][0] / res
+        th, tw = int(math.ceil(h / cell)) + 1, int(math.ceil(w / cell)) + 1
+        acc = np.zeros((th, tw), _F32)
+        for s, wt in grid_oct[:-1]:
+            # Coarse octaves are rotated onto the fine grid so value-noise axis artefacts don't align.
+            f, a = cell / (s / res), rng.uniform(0, 2 * math.pi)
+            n = int(math.ceil(math.hypot(th, tw) * f)) + 4
+            g = _grid(rng, (n, n), wt * norm)
+            ca, sa = f * math.cos(a), f * math.sin(a)
+            m = np.array([[ca, -sa, n / 2 - ca * tw / 2 + sa * th / 2],
+                          [sa, ca, n / 2 - sa * tw / 2 - ca * th / 2]])
+            acc += cv2.warpAffine(g, m, (tw, th), flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP)
+        s, wt = grid_oct[-1]
+        acc += _grid(rng, (th, tw), wt * norm)
+        out = cv2.resize(acc, (w, h), interpolation=cv2.INTER_CUBIC)
+    if pix_w > 0:
+        # Uniform bytes are ~15x cheaper to draw than normal floats; per-pixel statistics barely matter.
+        u = rng.integers(0, 256, shape, dtype=np.uint8)
+        k = pix_w / _U8_STD
+        if out is None:
+            return cv2.addWeighted(u, k, u, 0.0, -127.5 * k, dtype=cv2.CV_32F)
+        cv2.addWeighted(out, 1.0, u, k, -127.5 * k, dst=out, dtype=cv2.CV_32F)
+    return out
+
+
+def _noise(rng, shape, res, scale_m):
+    return _fbm(rng, shape, res, [(scale_m, 1.0)])
+
+
+def _smoothstep(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    k = 1.0 / (hi - lo)
+    t = cv2.addWeighted(x, k, x, 0.0, -lo * k)
+    cv2.min(cv2.max(t, 0.0, dst=t), 1.0, dst=t)
+    s = cv2.multiply(t, t)
+    return cv2.multiply(s, cv2.addWeighted(t, -2.0, t, 0.0, 3.0, dst=t), dst=s)
+
+
+def _shade(height_m: np.ndarray, res: float, azimuth: float, gain: float) -> np.ndarray:
+    """Linearised Lambert factor 1 + gain * (slope . light): enough for low-relief ground."""
+    k = gain / (8.0 * res)  # a 3x3 Sobel is 8x the central difference
+    gx = cv2.Sobel(height_m, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(height_m, cv2.CV_32F, 0, 1, ksize=3)
+    return cv2.addWeighted(gx, -k * math.cos(azimuth), gy, -k * math.sin(azimuth), 1.0, dst=gx)
+
+
+def _compose(base, terms, mult=None) -> np.ndarray:
+    """RGB = (base + sum field * rgb_coeff) * mult; cv2 in-place ops, 36 MB numpy temporaries are slow."""
+    chans = []
+    for c in range(3):
+        f0, k0 = terms[0]
+        acc = cv2.addWeighted(f0, float(k0[c]), f0, 0.0, float(base[c]))
+        for field, coeff in terms[1:]:
+            if coeff[c]:
+                cv2.scaleAdd(field, float(coeff[c]), acc, dst=acc)
+        if mult is not None:
+            cv2.multiply(acc, mult, dst=acc)
+        chans.append(cv2.convertScaleAbs(cv2.max(acc, 0.0, dst=acc)))
+    return cv2.merge(chans)
+
+
+def _voronoi(rng, shape, res, spacing_m, jitter, keep=1.0):
+    """Jittered-grid Voronoi cells: (distance to own seed in metres, int32 labels)."""
+    h, w = shape
+    sp = spacing_m / res
+    ny, nx = int(h / sp) + 3, int(w / sp) + 3
+    yy, xx = np.arange(-1, ny - 1, dtype=_F32)[:, None], np.arange(-1, nx - 1, dtype=_F32)
+    jit = rng.random((2, ny, nx), dtype=_F32) * _F32(2 * jitter) + _F32(0.5 - jitter)
+    py = ((yy + jit[0]) * _F32(sp)).astype(np.int32).ravel()
+    px = ((xx + jit[1]) * _F32(sp)).astype(np.int32).ravel()
+    # Dropping seeds merges neighbours into larger cells, widening the size distribution.
+    sel = (rng.random(py.size) < keep) & (py >= 0) & (py < h) & (px >= 0) & (px < w)
+    img = np.full(shape, 255, np.uint8)
+    img[py[sel], px[sel]] = 0
+    dist, labels = cv2.distanceTransformWithLabels(img, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)
+    return cv2.multiply(dist, float(res), dst=dist), labels
+
+
+def _cell_edges(labels: np.ndarray) -> np.ndarray:
+    """uint8 mask, 0 on 1-px cell borders (a label differs from its upper or left neighbour), 1 inside."""
+    e = np.ones(labels.shape, np.uint8)
+    np.equal(labels[1:, 1:], labels[:-1, 1:], out=e[1:, 1:])
+    e[1:, 1:] &= labels[1:, 1:] == labels[1:, :-1]
+    return e
+
+
+def _concrete(rng, shape, res):
+    h, w = shape
+    grain = _fbm(rng, shape, res, [(0.004, 1.0), (0.015, 0.5)])
+    blotch = _fbm(rng, shape, res, [(2.5, 1.0), (0.8, 0.7), (0.25, 0.4)])
+    # Joints and cracks share one darkening mask (255 = darkest).
+    lines = np.zeros(shape, np.uint8)
+    spacing, ang = rng.uniform(1.4, 1.6) / res, rng.uniform(0.0, math.pi / 2)
+    off, thick, diag = rng.uniform(0, spacing, 2), max(1, round(0.008 / res)), math.hypot(h, w)
+    for axis in (0, 1):
+        a = ang + axis * math.pi / 2
+        d, n = np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])
+        for k in range(-int(diag / spacing) - 1, int(diag / spacing) + 2):
+            c = np.array([w / 2, h / 2]) + n * (k * spacing + off[axis])
+            p0, p1 = ((c - d * diag) * 16).astype(np.int64), ((c + d * diag) * 16).astype(np.int64)
+            cv2.line(lines, (int(p0[0]), int(p0[1])), (int(p1[0]), int(p1[1])), 190, thick, cv2.LINE_AA, 4)
+    n_cracks, steps = min(250, int(h * w * res * res * 0.12) + 1), 36
+    head = rng.uniform(0, 2 * math.pi, (n_cracks, 1)) + np.cumsum(rng.normal(0, 0.3, (n_cracks, steps)), 1)
+    seg = rng.uniform(0.3, 1.0, (n_cracks, 1)) * 0.025 / res
+    start = rng.uniform(0, 1, (n_cracks, 2)) * (w, h)
+    xs = start[:, :1] + np.cumsum(np.cos(head) * seg, 1)
+    ys = start[:, 1:] + np.cumsum(np.sin(head) * seg, 1)
+    tone, stop = rng.integers(90, 200, n_cracks), rng.integers(steps // 3, steps + 1, n_cracks)
+    for i in range(n_cracks):
+        pts = (np.stack([xs[i, :stop[i]], ys[i, :stop[i]]], 1) * 16).astype(np.int32)
+        cv2.polylines(lines, [pts], False, int(tone[i]), max(1, round(0.003 / res)), cv2.LINE_AA, shift=4)
+    pits = cv2.threshold(grain, 2.3, 1.0, cv2.THRESH_BINARY)[1]  # sparse aggregate pores
+    mult = cv2.addWeighted(lines, -0.6 / 255.0, pits, -0.2, 1.0, dtype=cv2.CV_32F)
+    g0, tint = rng.uniform(170, 182), rng.uniform(-3, 3)
+    return _compose((g0 + tint, g0, g0 - tint - 2), [(grain, (7, 7, 7)), (blotch, (6, 6, 5.5))], mult)
+
+
+def _grass(rng, shape, res):
+    layers = []
+    for k in range(4):
+        a = rng.uniform(0, math.pi)
+        n = max(3, int(round(rng.uniform(0.035, 0.06) / res)) | 1)
+        ker = np.zeros((n, n), np.uint8)
+        c, r = (n - 1) / 2 * 16, (n - 1) / 2 * 16
+        p0 = (int(c - r * math.cos(a)), int(c - r * math.sin(a)))
+        p1 = (int(c + r * math.cos(a)), int(c + r * math.sin(a)))
+        cv2.line(ker, p0, p1, 255, 1, cv2.LINE_AA, shift=4)
+        kf = ker.astype(_F32)
+        # Uniform u8 noise has mean 127.5 and std 73.9: fold normalisation into kernel and delta.
+        kf /= _F32(_U8_STD * math.sqrt(float((kf * kf).sum())))
+        s = cv2.filter2D(rng.integers(0, 256, shape, dtype=np.uint8), cv2.CV_32F, kf,
+                         delta=-127.5 * float(kf.sum()))
+        # Slowly varying bias per orientation: patches where the sward lies one way.
+        cv2.scaleAdd(_noise(rng, shape, res, 0.4), 0.4, s, dst=s)
+        layers.append(s)
+    hue = cv2.subtract(layers[0], layers[1])  # per-blade tint, streaky like the blades
+    blades = cv2.max(layers[0], layers[1], dst=layers[1])
+    for s in layers[2:]:
+        cv2.max(blades, s, dst=blades)
+    patch = _fbm(rng, shape, res, [(1.5, 1.0), (0.5, 0.7), (0.15, 0.4)])
+    yellow = cv2.max(_fbm(rng, shape, res, [(2.0, 1.0), (0.6, 0.6)]) - _F32(0.3), 0.0)
+    return _compose((48, 76, 26),
+                    [(blades, (15, 23, 6)), (hue, (3, 2, 0)), (patch, (7, 11, 3)), (yellow, (26, 13, -2))])
+
+
+def _marble_rocks(rng, shape, res):
+    # Stones are >= 10 cm, so the Voronoi runs on a grid of >= 1.5 cm and is upsampled.
+    wres = max(res, 0.015)
+    ws = (max(2, round(shape[0] * res / wres)), max(2, round(shape[1] * res / wres)))
+    _, lab_c = _voronoi(rng, ws, wres, 0.17, jitter=0.45, keep=0.8)
+    edge_c = cv2.distanceTransform(_cell_edges(lab_c), cv2.DIST_L2, 3)
+    # Blurring the distance field rounds the stone corners and hides the coarse grid.
+    edge_c = cv2.GaussianBlur(edge_c, (0, 0), 0.02 / wres)
+    # Ragged outlines: otherwise stones are visibly smooth-edged polygons.
+    cv2.scaleAdd(_fbm(rng, ws, wres, [(0.05, 1.0), (0.02, 0.5)]), 0.004 / wres, edge_c, dst=edge_c)
+    edge = cv2.resize(edge_c, shape[::-1], interpolation=cv2.INTER_CUBIC)
+    cv2.multiply(edge, float(wres), dst=edge)
+    nl = int(lab_c.max()) + 1
+
+    def per_stone(lo, hi):
+        return cv2.resize(rng.uniform(lo, hi, nl).astype(_F32)[lab_c], shape[::-1],
+                          interpolation=cv2.INTER_NEAREST)
+
+    gap = 0.016
+    t = cv2.min(cv2.max(cv2.addWeighted(edge, 1 / 0.05, edge, 0.0, -gap / 0.05), 0.0), 1.0)
+    height = cv2.addWeighted(t, 0.04, cv2.multiply(t, t), -0.02, 0.0)  # 2 cm dome, flat crown
+    stone = cv2.min(cv2.max(cv2.addWeighted(edge, 1 / 0.006, edge, 0.0, 0.5 - gap / 0.006), 0.0), 1.0)
+    # Veins: wavy contours of a per-stone linear ramp (own direction, 6-14 lines/m) on the coarse grid.
+    yc, xc = np.ogrid[0:ws[0], 0:ws[1]]
+    ang, freq = rng.uniform(0, math.pi, nl), rng.uniform(6.0, 14.0, nl)
+    lut_a, lut_b = (np.cos(ang) * freq * wres).astype(_F32), (np.sin(ang) * freq * wres).astype(_F32)
+    ramp = lut_a[lab_c] * xc.astype(_F32) + lut_b[lab_c] * yc.astype(_F32) + rng.random(nl, dtype=_F32)[lab_c]
+    cv2.scaleAdd(_fbm(rng, ws, wres, [(0.12, 1.0), (0.04, 0.4)]), 0.35, ramp, dst=ramp)
+    vn = cv2.resize(ramp, shape[::-1], interpolation=cv2.INTER_LINEAR)
+    vn -= np.floor(vn)
+    vein = cv2.addWeighted(cv2.absdiff(vn, 0.5), 2.0 / 0.08, vn, 0.0, 1.0 - 1.0 / 0.08)  # ~8% of the period
+    cv2.multiply(cv2.max(vein, 0.0, dst=vein), per_stone(-0.5, 1.0), dst=vein)
+    mult = cv2.multiply(_shade(height, res, rng.uniform(0, 2 * math.pi), 0.7),
+                        cv2.addWeighted(stone, 0.5, t, 0.25, 0.22))
+    return _compose((214, 209, 198), [(per_stone(-1, 1), (11, 11, 11)), (per_stone(-1, 1), (5, 2, -6)),
+                                      (vein, (-30, -30, -26)), (_noise(rng, shape, res, 0.004), (3, 3, 3))], mult)
+
+
+_PEBBLES = np.array([
+    (150, 72, 55), (176, 128, 72), (190, 150, 90), (118, 82, 58), (90, 66, 50), (138, 136, 130),
+    (100, 100, 103), (212, 206, 194), (226, 221, 211), (186, 150, 138), (72, 70, 74), (160, 105, 80),
+], np.float64)
+
+
+def _pebble_pavement(rng, shape, res):
+    d1, labels = _voronoi(rng, shape, res, 0.03, jitter=0.3)
+    nl = int(labels.max()) + 1
+    # Palette x brightness variants and a radius byte packed in uint32: one gather per pixel for all.
+    cols = np.clip(_PEBBLES[:, None, :] * np.linspace(0.85, 1.12, 8)[None, :, None], 0, 255).reshape(-1, 3)
+    packed = cols.astype(np.uint32) @ np.array([1, 1 << 8, 1 << 16], np.uint32)
+    lut = packed[rng.integers(0, len(packed), nl)] | (rng.integers(0, 256, nl).astype(np.uint32) << 24)
+    rgbr = cv2.split(lut[labels].view(np.uint8).reshape(*shape, 4))
+    rad = cv2.addWeighted(rgbr[3], 0.007 / 255.0, rgbr[3], 0.0, 0.016, dtype=cv2.CV_32F)  # 1.6-2.3 cm
+    rel = cv2.divide(d1, rad, dst=d1)
+    # Smooth outline wobble at sub-pebble scale breaks the octagonal look of the L2-mask-5 distance.
+    cv2.scaleAdd(_noise(rng, shape, res, 0.012), 0.12, rel, dst=rel)
+    soft = max(0.1, res / 0.019)  # ~1 px of antialiasing whatever the resolution
+    peb = cv2.addWeighted(rel, -1.0 / soft, rel, 0.0, 1.0 / soft + 0.5)
+    cv2.min(cv2.max(peb, 0.0, dst=peb), 1.0, dst=peb)
+    # Mortar lines between touching pebbles are ~4 mm: a 1-px border only partly counts at coarse res.
+    a = min(1.0, 0.004 / res)
+    edges = _cell_edges(labels)
+    cv2.multiply(peb, cv2.addWeighted(edges, a, edges, 0.0, 1.0 - a, dtype=cv2.CV_32F), dst=peb)
+    dome = cv2.max(cv2.subtract(1.0, cv2.multiply(rel, rel, dst=rel), dst=rel), 0.0, dst=rel)
+    cv2.multiply(dome, peb, dst=dome)
+    shade = _shade(cv2.multiply(dome, rad, dst=rad), res, rng.uniform(0, 2 * math.pi), 0.22)
+    cv2.addWeighted(shade, 1.0, dome, 0.4, -0.25, dst=shade)  # bright crown, darker rim
+    cv2.multiply(shade, peb, dst=shade)
+    inv = cv2.subtract(1.0, peb, dst=peb)
+    mortar = cv2.addWeighted(rng.integers(0, 256, shape, dtype=np.uint8), 0.1, inv, 0.0, 120.0, dtype=cv2.CV_32F)
+    cv2.multiply(mortar, inv, dst=mortar)
+    return cv2.merge([cv2.convertScaleAbs(cv2.add(cv2.multiply(rgbr[c], shade, dtype=cv2.CV_32F), mortar))
+                      for c in range(3)])
+
+
+def _bush(rng, shape, res):
+    clump = _smoothstep(_fbm(rng, shape, res, [(0.45, 1.0), (0.18, 0.55), (0.06, 0.3)]), -0.5, 0.7)
+    dome = cv2.sqrt(clump)
+    leaf = _smoothstep(_fbm(rng, shape, res, [(0.022, 1.0), (0.011, 0.5)]), -0.6, 0.8)
+    # Strong leaf-scale bumps: lit from one side, each leaf shows a bright and a dark flank.
+    height = cv2.addWeighted(dome, 0.15, leaf, 0.012, 0.0)
+    shade = cv2.max(_shade(height, res, rng.uniform(0, 2 * math.pi), 0.55), 0.3)
+    # Deep gaps between clumps keep some light so lower foliage is faintly visible.
+    mult = cv2.multiply(shade, cv2.addWeighted(dome, 0.55, leaf, 0.35, 0.26))
+    hue = _fbm(rng, shape, res, [(0.6, 1.0), (0.2, 0.5)])
+    return _compose((34, 60, 26), [(leaf, (22, 36, 14)), (hue, (5, 5, -1)),
+                                   (_noise(rng, shape, res, 0.02), (5, 5, 3))], mult)
+
+
+def _mud(rng, shape, res):
+    h, w = shape
+    low = _fbm(rng, shape, res, [(2.0, 1.0), (0.7, 0.6), (0.25, 0.35)])
+    fine = _fbm(rng, shape, res, [(0.04, 1.0), (0.012, 0.6)])
+    wet = _smoothstep(_fbm(rng, shape, res, [(1.6, 1.0), (0.5, 0.5), (0.15, 0.25)]), 0.35, 0.6)
+    tracks = np.zeros(shape, np.uint8)
+    axes = (max(1, int(0.13 / res)), max(1, int(0.05 / res)))
+    for _ in range(min(15, int(h * w * res * res / 40.0) + 1)):
+        x, y, a = rng.uniform(0, w), rng.uniform(0, h), rng.uniform(0, 2 * math.pi)
+        for i in range(int(rng.integers(4, 20))):  # alternating left/right boot prints
+            side, along = 0.09 * (1 if i % 2 else -1) / res, i * 0.35 / res
+            cx, cy = x + along * math.cos(a) - side * math.sin(a), y + along * math.sin(a) + side * math.cos(a)
+            cv2.ellipse(tracks, (int(cx), int(cy)), axes, math.degrees(a), 0, 360, 255, -1)
+    trk = cv2.GaussianBlur(tracks, (0, 0), 0.015 / res)
+    cv2.max(wet, cv2.multiply(trk, 0.6 / 255.0, dtype=cv2.CV_32F), dst=wet)
+    height = cv2.addWeighted(low, 0.02, fine, 0.0015, 0.0)
+    cv2.addWeighted(height, 1.0, trk, -0.01 / 255.0, 0.0, dst=height, dtype=cv2.CV_32F)
+    lit = _shade(height, res, rng.uniform(0, 2 * math.pi), 1.0)
+    # Gloss: sharp highlights where the surface faces the light, plus sparse glints, mostly when wet.
+    spec = cv2.add(_smoothstep(lit, 1.1, 1.3), _smoothstep(_noise(rng, shape, res, 0.01), 2.4, 3.0))
+    cv2.multiply(spec, cv2.addWeighted(wet, 0.8, wet, 0.0, 0.25), dst=spec)
+    mult = cv2.multiply(lit, cv2.addWeighted(wet, -0.42, wet, 0.0, 1.0))
+    img = _compose((108, 80, 56), [(low, (16, 12, 8)), (fine, (4, 3, 2)), (wet, (-6, -3, 0))], mult)
+    s8 = cv2.convertScaleAbs(spec, alpha=150.0)
+    return cv2.add(img, cv2.merge([s8, s8, cv2.convertScaleAbs(spec, alpha=140.0)]))
+
+
+_BUILDERS = {"concrete": _concrete, "grass": _grass, "marble_rocks": _marble_rocks,
+             "pebble_pavement": _pebble_pavement, "bush": _bush, "mud": _mud}
+
+
+def _check(shape, res_m):
+    if len(shape) != 2 or min(shape) <= 0 or not res_m > 0:
+        raise ValueError(f"need a positive 2-D shape and res_m > 0, got {shape}, {res_m}")
+    return (int(shape[0]), int(shape[1])), float(res_m)
+
+
+def terrain_texture(name: str, shape: tuple[int, int], res_m: float, rng: np.random.Generator) -> np.ndarray:
+    """uint8 RGB image of shape (H, W, 3) of terrain `name` covering H*res_m x W*res_m metres."""
+    if name not in _BUILDERS:
+        raise ValueError(f"unknown terrain {name!r}; valid names: {', '.join(TERRAIN_NAMES)}")
+    shape, res_m = _check(shape, res_m)
+    return np.ascontiguousarray(_BUILDERS[name](rng, shape, res_m), dtype=np.uint8)
+
+
+def shadow_mask(shape: tuple[int, int], res_m: float, rng: np.random.Generator) -> np.ndarray:
+    """float32 (H, W) multiplicative light factor: 1.0 in sun, ~0.35-0.5 in tree shadows with soft edges
+    (blobby canopy shapes 0.5-3 m with leafy holes)."""
+    shape, res_m = _check(shape, res_m)
+    # Penumbrae have no detail below ~2 cm, so build on a coarser grid and upsample.
+    wres = max(res_m, 0.02)
+    ws = (max(2, round(shape[0] * res_m / wres)), max(2, round(shape[1] * res_m / wres)))
+    canopy = _fbm(rng, ws, wres, [(3.0, 1.0), (1.2, 0.6), (0.5, 0.35)])
+    leafy = _fbm(rng, ws, wres, [(0.12, 1.0), (0.05, 0.6)])
+    m = cv2.compare(cv2.addWeighted(canopy, 2.5, leafy, 0.6, -1.0), 0.0, cv2.CMP_GT)
+    m[leafy > 1.9] = 0  # sun flecks through the canopy
+    m = cv2.GaussianBlur(m.astype(_F32) * _F32(1 / 255.0), (0, 0), 0.05 / wres)
+    depth = _F32(0.575) + _F32(0.075) * np.clip(_noise(rng, ws, wres, 2.5), -1.0, 1.0)  # 1 - level
+    out = cv2.resize(_F32(1.0) - m * depth, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
+    return np.clip(out, 0.35, 1.0).astype(_F32)
