@@ -101,6 +101,80 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     return 1 if damaged else 0
 
 
+def cmd_ingest(args: argparse.Namespace) -> int:
+    from .config import from_dict, load_toml
+    from .ingest.config import IngestConfig
+    from .ingest.labels import check_terrain_name, read_label_ranges
+    from .ingest.pipeline import Labels, ingest
+    from .ros.reader import open_recording
+
+    if args.terrain and args.labels:
+        raise WorkbenchError("give --terrain or --labels, not both")
+    config = IngestConfig()
+    if args.topics:
+        try:
+            config = from_dict(IngestConfig, load_toml(args.topics))
+        except ValueError as e:
+            raise WorkbenchError(str(e), args.topics) from None
+    if args.jobs < 1:
+        raise WorkbenchError(f"--jobs must be at least 1, not {args.jobs}")
+    if args.terrain:
+        labels = Labels(terrain=check_terrain_name(args.terrain))
+    elif args.labels:
+        labels = Labels(ranges=tuple(read_label_ranges(args.labels)), path=args.labels)
+    else:
+        labels = Labels()
+    _check_out(Path(args.out), args.force)
+    total = 0.0
+    for path in args.recordings:  # fail fast on unreadable inputs, and size the progress bar in log seconds
+        rec = open_recording(path)
+        total += (rec.end_ns - rec.start_ns) / 1e9 if rec.start_ns is not None else 0.0
+    bar = _progress(args.quiet, total, "log s", "ingest")
+
+    def on_shard(rep) -> None:
+        if not args.quiet:
+            per = ", ".join(f"{k} {v}" for k, v in sorted(rep.per_terrain.items()))
+            msg = f"  {rep.path}: {rep.n_samples} samples ({per})"
+            (bar.write if bar is not None else print)(msg)
+            for w in rep.warnings:
+                (bar.write if bar is not None else print)(f"    warning: {w}")
+
+    def progress(stage: str, frac: float) -> None:
+        if bar is not None:
+            bar.update(frac * total - bar.n)
+
+    try:
+        reports = ingest(args.recordings, args.out, config, labels, jobs=args.jobs, force=args.force,
+                         on_shard=on_shard, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    if not args.quiet:
+        per: dict[str, int] = {}
+        dropped: dict[str, int] = {}
+        for rep in reports:
+            for k, v in rep.per_terrain.items():
+                per[k] = per.get(k, 0) + v
+            for k, v in rep.dropped.items():
+                dropped[k] = dropped.get(k, 0) + v
+        n = sum(r.n_samples for r in reports)
+        print(f"wrote {args.out}: {n} samples from {len(reports)} recordings ({sum(r.seconds for r in reports):.1f} s of log)")
+        for k, v in sorted(per.items()):
+            print(f"  {'unlabeled' if k == 'None' else k:<20} {v:6d}")
+        if dropped:
+            print("  dropped poses: " + "; ".join(f"{k}: {v}" for k, v in sorted(dropped.items())))
+    return 0
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    from .datasets import load
+    from .datasets.info import describe, format_describe
+
+    d = describe(load(args.path))
+    print(json.dumps(d, indent=2, default=str) if args.json else format_describe(d))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="workbench",
@@ -131,6 +205,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="an .mcap file, a ROS1 .bag, or a ROS2 bag folder; several give one line each")
     i.add_argument("--json", action="store_true", help="print JSON instead of a table (a list for several)")
     i.set_defaults(func=cmd_inspect)
+
+    g = sub.add_parser("ingest", help="recordings -> a labeled, paired vision/proprio dataset",
+                       description="Turn recordings into a dataset of footprint patches paired with proprioceptive "
+                                   "features, one shard per recording merged in input order.")
+    g.add_argument("recordings", nargs="+", metavar="REC", help=".mcap, .bag or ROS2 bag folder")
+    g.add_argument("--out", required=True, help="dataset folder to create")
+    g.add_argument("--terrain", help="label every sample with this terrain (a log on one terrain)")
+    g.add_argument("--labels", help="CSV of start,end,terrain (seconds from each recording's start)")
+    g.add_argument("--topics", help="TOML: [topics] role = name overrides; also [sampling], [features], "
+                                    "[camera_fallback], [gaps] tables")
+    g.add_argument("--jobs", type=int, default=1, help="recordings processed in parallel (default 1)")
+    g.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    g.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    g.set_defaults(func=cmd_ingest)
+
+    n = sub.add_parser("info", help="describe a dataset (or, later, a model)",
+                       description="Describe a dataset: samples per terrain, feature groups, sources.")
+    n.add_argument("path", help="a dataset folder")
+    n.add_argument("--json", action="store_true", help="print JSON")
+    n.set_defaults(func=cmd_info)
     return p
 
 

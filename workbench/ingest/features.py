@@ -6,7 +6,7 @@ the window's phase: the same terrain gives the same features whatever the driver
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
@@ -17,9 +17,10 @@ class FeatureConfig:
     window_s: float = 2.0  # history before the robot stands on the patch, s (the paper)
     inertial_rate_hz: float = 200.0  # IMU channels resampled to this, Hz
     slow_rate_hz: float = 24.0  # joint and foot channels resampled to this, Hz
-    # Band edges (Hz) of the log power spectral density per channel, for each rate.
-    inertial_bands: tuple[float, ...] = (0.5, 1.5, 3.0, 5.0, 8.0, 12.0, 20.0, 35.0, 60.0, 100.0)
-    slow_bands: tuple[float, ...] = (0.5, 1.5, 3.0, 5.0, 8.0, 12.0)
+    # Band edges (Hz) of the log power spectral density per channel. They stop well below each rate's
+    # Nyquist frequency (100 and 12 Hz): near it, power depends on the source rate and on the window's phase.
+    inertial_bands: tuple[float, ...] = (0.5, 1.5, 3.0, 5.0, 8.0, 12.0, 20.0, 35.0, 60.0)
+    slow_bands: tuple[float, ...] = (0.5, 1.5, 3.0, 5.0, 8.0)
     stats: tuple[str, ...] = ("mean", "std")  # statistics of centre and spread per channel
 
 
@@ -45,30 +46,30 @@ def feature_names(cfg: FeatureConfig, groups: tuple[str, ...] = ("inertial", "jo
 
 
 def channel_features(x: np.ndarray, rate: float, bands: tuple[float, ...], stats: tuple[str, ...]) -> np.ndarray:
-    """(C * (len(stats) + len(bands) - 1),) features of a window `x` of shape (n, C) sampled at `rate`."""
+    """Features of windows `x` shaped (..., n, C) sampled at `rate`: (..., C * (len(stats) + len(bands) - 1))."""
     out = []
     if "mean" in stats:
-        out.append(x.mean(0))
+        out.append(x.mean(-2))
     if "std" in stats:
-        out.append(x.std(0))
+        out.append(x.std(-2))
     if "median" in stats:
-        out.append(np.median(x, 0))
-    nper = min(len(x), int(rate))  # 1 s segments: 1 Hz resolution, averaged over the window
-    f, pxx = signal.welch(x, fs=rate, nperseg=nper, axis=0, detrend="constant")
+        out.append(np.median(x, -2))
+    nper = min(x.shape[-2], int(rate))  # 1 s segments: 1 Hz resolution, averaged over the window
+    f, pxx = signal.welch(x, fs=rate, nperseg=nper, axis=-2, detrend="constant")
     for lo, hi in zip(bands[:-1], bands[1:]):
         sel = (f >= lo) & (f < hi)
         if not sel.any():  # a band narrower than the resolution takes its nearest bin
             sel = np.abs(f - (lo + hi) / 2) == np.abs(f - (lo + hi) / 2).min()
-        out.append(np.log(pxx[sel].mean(0) + 1e-10))
-    feats = np.stack(out, 1)  # (C, n_features_per_channel)
-    return feats.ravel()
+        out.append(np.log(pxx[..., sel, :].mean(-2) + 1e-10))
+    feats = np.stack(out, -1)  # (..., C, n_features_per_channel)
+    return feats.reshape(*feats.shape[:-2], -1)
 
 
 def window_features(inertial: np.ndarray, joints: np.ndarray, feet: np.ndarray | None, cfg: FeatureConfig) -> np.ndarray:
-    """The feature vector of one window: inertial (n_i, 3) at the inertial rate, joints (n_s, 24) and
-    feet (n_s, 6) or None at the slow rate."""
+    """Feature vectors of windows: inertial (..., n_i, 3) at the inertial rate, joints (..., n_s, 24) and
+    feet (..., n_s, 6) or None at the slow rate; batches of windows go through in one call."""
     parts = [channel_features(inertial, cfg.inertial_rate_hz, cfg.inertial_bands, cfg.stats),
              channel_features(joints, cfg.slow_rate_hz, cfg.slow_bands, cfg.stats)]
     if feet is not None:
         parts.append(channel_features(feet, cfg.slow_rate_hz, cfg.slow_bands, cfg.stats))
-    return np.concatenate(parts).astype(np.float32)
+    return np.concatenate(parts, -1).astype(np.float32)

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 
 from .. import __version__
+from ..signal import anti_alias
 from ..geometry import matrix_to_quat, planar_pose
 from ..ros.build import stamp
 from ..ros.topics import FRAMES, SPOT_ROS1, TopicNames
@@ -130,6 +131,9 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
 
     def interp(key: str, arr: np.ndarray) -> np.ndarray:
         flat = arr.reshape(len(arr), -1)
+        sensor_rate = getattr(rates, key)
+        if sensor_rate < rate and key != "odom" and key != "camera":
+            flat = anti_alias(flat, rate, sensor_rate)  # a driver filters before it decimates
         return np.stack([np.interp(times[key], traj.t, flat[:, j]) for j in range(flat.shape[1])], 1)
 
     def nearest(key: str, arr: np.ndarray) -> np.ndarray:

@@ -24,9 +24,7 @@ def _grid(rng, shape, gain):
 
 def _fbm(rng: np.random.Generator, shape, res: float, octaves) -> np.ndarray:
     """Unit-std value noise summing (scale_m, weight) octaves; fresh random grids keep it aperiodic.
-
-    Octaves coarser than a pixel are summed on the finest octave's small grid and upsampled once,
-    because full-resolution resizes dominate the cost otherwise."""
+    Octaves are summed on the finest octave's small grid and upsampled once (full-res resizes cost most)."""
     h, w = shape
     norm = 1.0 / math.sqrt(sum(wt * wt for _, wt in octaves))
     grid_oct = sorted(((s, wt) for s, wt in octaves if s / res > 1.25), reverse=True)
@@ -35,7 +33,7 @@ def _fbm(rng: np.random.Generator, shape, res: float, octaves) -> np.ndarray:
     if grid_oct:
         cell = grid_oct[-1][0] / res
         th, tw = int(math.ceil(h / cell)) + 1, int(math.ceil(w / cell)) + 1
-        acc = np.zeros((th, tw), _F32)
+        acc = _grid(rng, (th, tw), grid_oct[-1][1] * norm)
         for s, wt in grid_oct[:-1]:
             # Coarse octaves are rotated onto the fine grid so value-noise axis artefacts don't align.
             f, a = cell / (s / res), rng.uniform(0, 2 * math.pi)
@@ -45,8 +43,6 @@ def _fbm(rng: np.random.Generator, shape, res: float, octaves) -> np.ndarray:
             m = np.array([[ca, -sa, n / 2 - ca * tw / 2 + sa * th / 2],
                           [sa, ca, n / 2 - sa * tw / 2 - ca * th / 2]])
             acc += cv2.warpAffine(g, m, (tw, th), flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP)
-        s, wt = grid_oct[-1]
-        acc += _grid(rng, (th, tw), wt * norm)
         out = cv2.resize(acc, (w, h), interpolation=cv2.INTER_CUBIC)
     if pix_w > 0:
         # Uniform bytes are ~15x cheaper to draw than normal floats; per-pixel statistics barely matter.
@@ -58,8 +54,12 @@ def _fbm(rng: np.random.Generator, shape, res: float, octaves) -> np.ndarray:
     return out
 
 
-def _noise(rng, shape, res, scale_m):
+def _noise(rng, shape, res, scale_m):  # single-octave value noise
     return _fbm(rng, shape, res, [(scale_m, 1.0)])
+
+
+def _coarse(shape, res, wres):  # shape of the same ground area on a coarser working grid
+    return max(2, round(shape[0] * res / wres)), max(2, round(shape[1] * res / wres))
 
 
 def _smoothstep(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -80,10 +80,10 @@ def _shade(height_m: np.ndarray, res: float, azimuth: float, gain: float) -> np.
 
 def _compose(base, terms, mult=None) -> np.ndarray:
     """RGB = (base + sum field * rgb_coeff) * mult; cv2 in-place ops, 36 MB numpy temporaries are slow."""
-    chans = []
+    chans, acc = [], np.empty(terms[0][0].shape, _F32)  # one reused accumulator: fresh pages are costly
     for c in range(3):
         f0, k0 = terms[0]
-        acc = cv2.addWeighted(f0, float(k0[c]), f0, 0.0, float(base[c]))
+        cv2.addWeighted(f0, float(k0[c]), f0, 0.0, float(base[c]), dst=acc)
         for field, coeff in terms[1:]:
             if coeff[c]:
                 cv2.scaleAdd(field, float(coeff[c]), acc, dst=acc)
@@ -106,6 +106,7 @@ def _voronoi(rng, shape, res, spacing_m, jitter, keep=1.0):
     sel = (rng.random(py.size) < keep) & (py >= 0) & (py < h) & (px >= 0) & (px < w)
     img = np.full(shape, 255, np.uint8)
     img[py[sel], px[sel]] = 0
+    img[h // 2, w // 2] = img[h // 2, w // 2] if sel.any() else 0  # tiny images still get one cell
     dist, labels = cv2.distanceTransformWithLabels(img, cv2.DIST_L2, 5, labelType=cv2.DIST_LABEL_PIXEL)
     return cv2.multiply(dist, float(res), dst=dist), labels
 
@@ -149,28 +150,39 @@ def _concrete(rng, shape, res):
     return _compose((g0 + tint, g0, g0 - tint - 2), [(grain, (7, 7, 7)), (blotch, (6, 6, 5.5))], mult)
 
 
+def _line_kernel(length_m: float, res: float, angle: float) -> np.ndarray:
+    """Antialiased line kernel normalised to unit L2 norm (unit-std noise in, unit-std streaks out)."""
+    n = max(3, int(round(length_m / res)) | 1)
+    ker, c = np.zeros((n, n), np.uint8), (n - 1) / 2 * 16
+    d = (c * math.cos(angle), c * math.sin(angle))
+    cv2.line(ker, (int(c - d[0]), int(c - d[1])), (int(c + d[0]), int(c + d[1])), 255, 1, cv2.LINE_AA, 4)
+    k = ker.astype(_F32)
+    return k / _F32(math.sqrt(float((k * k).sum())))
+
+
+def _streaks(rng, shape, res, n_layers, length_m, cell_m):
+    """Max over layers of noise smeared along random directions: blade or leaf shapes."""
+    out = None
+    for _ in range(n_layers):
+        s = cv2.filter2D(_noise(rng, shape, res, cell_m), cv2.CV_32F,
+                         _line_kernel(length_m * rng.uniform(0.7, 1.2), res, rng.uniform(0, math.pi)))
+        out = s if out is None else cv2.max(out, s, dst=out)
+    return out
+
+
 def _grass(rng, shape, res):
     layers = []
-    for k in range(4):
-        a = rng.uniform(0, math.pi)
-        n = max(3, int(round(rng.uniform(0.035, 0.06) / res)) | 1)
-        ker = np.zeros((n, n), np.uint8)
-        c, r = (n - 1) / 2 * 16, (n - 1) / 2 * 16
-        p0 = (int(c - r * math.cos(a)), int(c - r * math.sin(a)))
-        p1 = (int(c + r * math.cos(a)), int(c + r * math.sin(a)))
-        cv2.line(ker, p0, p1, 255, 1, cv2.LINE_AA, shift=4)
-        kf = ker.astype(_F32)
-        # Uniform u8 noise has mean 127.5 and std 73.9: fold normalisation into kernel and delta.
-        kf /= _F32(_U8_STD * math.sqrt(float((kf * kf).sum())))
-        s = cv2.filter2D(rng.integers(0, 256, shape, dtype=np.uint8), cv2.CV_32F, kf,
-                         delta=-127.5 * float(kf.sum()))
+    for _ in range(4):
+        kf = _line_kernel(rng.uniform(0.035, 0.06), res, rng.uniform(0, math.pi))
+        # Uniform u8 noise has mean 127.5, std 73.9: folding that into kernel and delta saves two passes.
+        s = cv2.filter2D(rng.integers(0, 256, shape, dtype=np.uint8), cv2.CV_32F, kf / _F32(_U8_STD),
+                         delta=-127.5 / _U8_STD * float(kf.sum()))
         # Slowly varying bias per orientation: patches where the sward lies one way.
         cv2.scaleAdd(_noise(rng, shape, res, 0.4), 0.4, s, dst=s)
         layers.append(s)
     hue = cv2.subtract(layers[0], layers[1])  # per-blade tint, streaky like the blades
-    blades = cv2.max(layers[0], layers[1], dst=layers[1])
-    for s in layers[2:]:
-        cv2.max(blades, s, dst=blades)
+    blades = cv2.max(cv2.max(layers[0], layers[1], dst=layers[1]), cv2.max(layers[2], layers[3]))
+    del layers
     patch = _fbm(rng, shape, res, [(1.5, 1.0), (0.5, 0.7), (0.15, 0.4)])
     yellow = cv2.max(_fbm(rng, shape, res, [(2.0, 1.0), (0.6, 0.6)]) - _F32(0.3), 0.0)
     return _compose((48, 76, 26),
@@ -180,7 +192,7 @@ def _grass(rng, shape, res):
 def _marble_rocks(rng, shape, res):
     # Stones are >= 10 cm, so the Voronoi runs on a grid of >= 1.5 cm and is upsampled.
     wres = max(res, 0.015)
-    ws = (max(2, round(shape[0] * res / wres)), max(2, round(shape[1] * res / wres)))
+    ws = _coarse(shape, res, wres)
     _, lab_c = _voronoi(rng, ws, wres, 0.17, jitter=0.45, keep=0.8)
     edge_c = cv2.distanceTransform(_cell_edges(lab_c), cv2.DIST_L2, 3)
     # Blurring the distance field rounds the stone corners and hides the coarse grid.
@@ -197,8 +209,16 @@ def _marble_rocks(rng, shape, res):
 
     gap = 0.016
     t = cv2.min(cv2.max(cv2.addWeighted(edge, 1 / 0.05, edge, 0.0, -gap / 0.05), 0.0), 1.0)
+    stone = cv2.addWeighted(edge, 1 / 0.006, edge, 0.0, 0.5 - gap / 0.006, dst=edge)
+    cv2.min(cv2.max(stone, 0.0, dst=stone), 1.0, dst=stone)
     height = cv2.addWeighted(t, 0.04, cv2.multiply(t, t), -0.02, 0.0)  # 2 cm dome, flat crown
-    stone = cv2.min(cv2.max(cv2.addWeighted(edge, 1 / 0.006, edge, 0.0, 0.5 - gap / 0.006), 0.0), 1.0)
+    shade = _shade(height, res, rng.uniform(0, 2 * math.pi), 0.7)
+    del height  # 36 MB per full-res field: free early to keep peak memory (and page faults) down
+    mult = cv2.multiply(shade, cv2.addWeighted(stone, 0.5, t, 0.25, 0.22, dst=stone), dst=shade)
+    del t, stone
+    # Metre-scale dirt/tone drift so large areas are not uniformly stationary.
+    drift = _fbm(rng, shape, res, [(3.0, 1.0), (1.0, 0.6)])
+    cv2.multiply(mult, cv2.addWeighted(drift, 0.05, drift, 0.0, 1.0, dst=drift), dst=mult)
     # Veins: wavy contours of a per-stone linear ramp (own direction, 6-14 lines/m) on the coarse grid.
     yc, xc = np.ogrid[0:ws[0], 0:ws[1]]
     ang, freq = rng.uniform(0, math.pi, nl), rng.uniform(6.0, 14.0, nl)
@@ -207,18 +227,17 @@ def _marble_rocks(rng, shape, res):
     cv2.scaleAdd(_fbm(rng, ws, wres, [(0.12, 1.0), (0.04, 0.4)]), 0.35, ramp, dst=ramp)
     vn = cv2.resize(ramp, shape[::-1], interpolation=cv2.INTER_LINEAR)
     vn -= np.floor(vn)
-    vein = cv2.addWeighted(cv2.absdiff(vn, 0.5), 2.0 / 0.08, vn, 0.0, 1.0 - 1.0 / 0.08)  # ~8% of the period
+    vein = cv2.absdiff(vn, 0.5, dst=vn)
+    cv2.addWeighted(vein, 2.0 / 0.08, vein, 0.0, 1.0 - 1.0 / 0.08, dst=vein)  # ~8% of the period
     cv2.multiply(cv2.max(vein, 0.0, dst=vein), per_stone(-0.5, 1.0), dst=vein)
-    mult = cv2.multiply(_shade(height, res, rng.uniform(0, 2 * math.pi), 0.7),
-                        cv2.addWeighted(stone, 0.5, t, 0.25, 0.22))
-    return _compose((214, 209, 198), [(per_stone(-1, 1), (11, 11, 11)), (per_stone(-1, 1), (5, 2, -6)),
-                                      (vein, (-30, -30, -26)), (_noise(rng, shape, res, 0.004), (3, 3, 3))], mult)
+    # One per-stone tone: brighter stones are also slightly warmer (creamier), darker ones greyer.
+    return _compose((214, 209, 198), [(per_stone(-1, 1), (13, 11, 7)), (vein, (-30, -30, -26)),
+                                      (_noise(rng, shape, res, 0.004), (3, 3, 3))], mult)
 
 
-_PEBBLES = np.array([
-    (150, 72, 55), (176, 128, 72), (190, 150, 90), (118, 82, 58), (90, 66, 50), (138, 136, 130),
-    (100, 100, 103), (212, 206, 194), (226, 221, 211), (186, 150, 138), (72, 70, 74), (160, 105, 80),
-], np.float64)
+_PEBBLES = np.array([(150, 72, 55), (176, 128, 72), (190, 150, 90), (118, 82, 58), (90, 66, 50), (160, 105, 80),
+                     (138, 136, 130), (100, 100, 103), (72, 70, 74), (212, 206, 194), (226, 221, 211),
+                     (186, 150, 138)], np.float64)  # reds, ochres, browns, greys, whites
 
 
 def _pebble_pavement(rng, shape, res):
@@ -228,6 +247,7 @@ def _pebble_pavement(rng, shape, res):
     cols = np.clip(_PEBBLES[:, None, :] * np.linspace(0.85, 1.12, 8)[None, :, None], 0, 255).reshape(-1, 3)
     packed = cols.astype(np.uint32) @ np.array([1, 1 << 8, 1 << 16], np.uint32)
     lut = packed[rng.integers(0, len(packed), nl)] | (rng.integers(0, 256, nl).astype(np.uint32) << 24)
+    lut = lut.astype("<u4")  # the byte view below relies on R being the lowest byte
     rgbr = cv2.split(lut[labels].view(np.uint8).reshape(*shape, 4))
     rad = cv2.addWeighted(rgbr[3], 0.007 / 255.0, rgbr[3], 0.0, 0.016, dtype=cv2.CV_32F)  # 1.6-2.3 cm
     rel = cv2.divide(d1, rad, dst=d1)
@@ -239,23 +259,30 @@ def _pebble_pavement(rng, shape, res):
     # Mortar lines between touching pebbles are ~4 mm: a 1-px border only partly counts at coarse res.
     a = min(1.0, 0.004 / res)
     edges = _cell_edges(labels)
+    del labels
     cv2.multiply(peb, cv2.addWeighted(edges, a, edges, 0.0, 1.0 - a, dtype=cv2.CV_32F), dst=peb)
     dome = cv2.max(cv2.subtract(1.0, cv2.multiply(rel, rel, dst=rel), dst=rel), 0.0, dst=rel)
     cv2.multiply(dome, peb, dst=dome)
     shade = _shade(cv2.multiply(dome, rad, dst=rad), res, rng.uniform(0, 2 * math.pi), 0.22)
     cv2.addWeighted(shade, 1.0, dome, 0.4, -0.25, dst=shade)  # bright crown, darker rim
-    cv2.multiply(shade, peb, dst=shade)
+    drift = cv2.addWeighted(_fbm(rng, shape, res, [(3.0, 1.0), (1.0, 0.6)]), 0.06, dome, 0.0, 1.0)
+    cv2.multiply(shade, cv2.multiply(peb, drift), dst=shade)
     inv = cv2.subtract(1.0, peb, dst=peb)
-    mortar = cv2.addWeighted(rng.integers(0, 256, shape, dtype=np.uint8), 0.1, inv, 0.0, 120.0, dtype=cv2.CV_32F)
-    cv2.multiply(mortar, inv, dst=mortar)
-    return cv2.merge([cv2.convertScaleAbs(cv2.add(cv2.multiply(rgbr[c], shade, dtype=cv2.CV_32F), mortar))
-                      for c in range(3)])
+    noise8 = rng.integers(0, 256, shape, dtype=np.uint8)
+    mortar = cv2.addWeighted(noise8, 0.1, noise8, 0.0, 120.0, dtype=cv2.CV_32F)
+    cv2.multiply(mortar, cv2.multiply(inv, drift, dst=drift), dst=mortar)
+    del rel, rad, inv, dome
+    out = []
+    for c in range(3):
+        cv2.add(cv2.multiply(rgbr[c], shade, dst=drift, dtype=cv2.CV_32F), mortar, dst=drift)
+        out.append(cv2.convertScaleAbs(drift))
+    return cv2.merge(out)
 
 
 def _bush(rng, shape, res):
     clump = _smoothstep(_fbm(rng, shape, res, [(0.45, 1.0), (0.18, 0.55), (0.06, 0.3)]), -0.5, 0.7)
     dome = cv2.sqrt(clump)
-    leaf = _smoothstep(_fbm(rng, shape, res, [(0.022, 1.0), (0.011, 0.5)]), -0.6, 0.8)
+    leaf = _smoothstep(_streaks(rng, shape, res, 3, 0.025, 0.01), 0.0, 1.6)  # elongated leaves
     # Strong leaf-scale bumps: lit from one side, each leaf shows a bright and a dark flank.
     height = cv2.addWeighted(dome, 0.15, leaf, 0.012, 0.0)
     shade = cv2.max(_shade(height, res, rng.uniform(0, 2 * math.pi), 0.55), 0.3)
@@ -275,9 +302,10 @@ def _mud(rng, shape, res):
     axes = (max(1, int(0.13 / res)), max(1, int(0.05 / res)))
     for _ in range(min(15, int(h * w * res * res / 40.0) + 1)):
         x, y, a = rng.uniform(0, w), rng.uniform(0, h), rng.uniform(0, 2 * math.pi)
+        ca, sa = math.cos(a), math.sin(a)
         for i in range(int(rng.integers(4, 20))):  # alternating left/right boot prints
             side, along = 0.09 * (1 if i % 2 else -1) / res, i * 0.35 / res
-            cx, cy = x + along * math.cos(a) - side * math.sin(a), y + along * math.sin(a) + side * math.cos(a)
+            cx, cy = x + along * ca - side * sa, y + along * sa + side * ca
             cv2.ellipse(tracks, (int(cx), int(cy)), axes, math.degrees(a), 0, 360, 255, -1)
     trk = cv2.GaussianBlur(tracks, (0, 0), 0.015 / res)
     cv2.max(wet, cv2.multiply(trk, 0.6 / 255.0, dtype=cv2.CV_32F), dst=wet)
@@ -287,8 +315,8 @@ def _mud(rng, shape, res):
     # Gloss: sharp highlights where the surface faces the light, plus sparse glints, mostly when wet.
     spec = cv2.add(_smoothstep(lit, 1.1, 1.3), _smoothstep(_noise(rng, shape, res, 0.01), 2.4, 3.0))
     cv2.multiply(spec, cv2.addWeighted(wet, 0.8, wet, 0.0, 0.25), dst=spec)
-    mult = cv2.multiply(lit, cv2.addWeighted(wet, -0.42, wet, 0.0, 1.0))
-    img = _compose((108, 80, 56), [(low, (16, 12, 8)), (fine, (4, 3, 2)), (wet, (-6, -3, 0))], mult)
+    mult = cv2.multiply(lit, cv2.addWeighted(wet, -0.34, wet, 0.0, 1.0))  # wet mud: darker, more saturated
+    img = _compose((108, 80, 56), [(low, (16, 12, 8)), (fine, (4, 3, 2)), (wet, (-2, -7, -9))], mult)
     s8 = cv2.convertScaleAbs(spec, alpha=150.0)
     return cv2.add(img, cv2.merge([s8, s8, cv2.convertScaleAbs(spec, alpha=140.0)]))
 
@@ -298,26 +326,29 @@ _BUILDERS = {"concrete": _concrete, "grass": _grass, "marble_rocks": _marble_roc
 
 
 def _check(shape, res_m):
+    """Validated shape plus a working shape: tiny images are built larger and cropped, because cv2
+    reads arrays of <= 4 elements as scalars and the coarse grids need a few cells."""
     if len(shape) != 2 or min(shape) <= 0 or not res_m > 0:
         raise ValueError(f"need a positive 2-D shape and res_m > 0, got {shape}, {res_m}")
-    return (int(shape[0]), int(shape[1])), float(res_m)
+    h, w, m = int(shape[0]), int(shape[1]), max(64, math.ceil(0.16 / res_m))
+    return (h, w), (max(h, m), max(w, m)), float(res_m)
 
 
 def terrain_texture(name: str, shape: tuple[int, int], res_m: float, rng: np.random.Generator) -> np.ndarray:
     """uint8 RGB image of shape (H, W, 3) of terrain `name` covering H*res_m x W*res_m metres."""
     if name not in _BUILDERS:
         raise ValueError(f"unknown terrain {name!r}; valid names: {', '.join(TERRAIN_NAMES)}")
-    shape, res_m = _check(shape, res_m)
-    return np.ascontiguousarray(_BUILDERS[name](rng, shape, res_m), dtype=np.uint8)
+    (h, w), work, res_m = _check(shape, res_m)
+    return np.ascontiguousarray(_BUILDERS[name](rng, work, res_m)[:h, :w], dtype=np.uint8)
 
 
 def shadow_mask(shape: tuple[int, int], res_m: float, rng: np.random.Generator) -> np.ndarray:
     """float32 (H, W) multiplicative light factor: 1.0 in sun, ~0.35-0.5 in tree shadows with soft edges
     (blobby canopy shapes 0.5-3 m with leafy holes)."""
-    shape, res_m = _check(shape, res_m)
+    (h, w), shape, res_m = _check(shape, res_m)
     # Penumbrae have no detail below ~2 cm, so build on a coarser grid and upsample.
     wres = max(res_m, 0.02)
-    ws = (max(2, round(shape[0] * res_m / wres)), max(2, round(shape[1] * res_m / wres)))
+    ws = _coarse(shape, res_m, wres)
     canopy = _fbm(rng, ws, wres, [(3.0, 1.0), (1.2, 0.6), (0.5, 0.35)])
     leafy = _fbm(rng, ws, wres, [(0.12, 1.0), (0.05, 0.6)])
     m = cv2.compare(cv2.addWeighted(canopy, 2.5, leafy, 0.6, -1.0), 0.0, cv2.CMP_GT)
@@ -325,4 +356,4 @@ def shadow_mask(shape: tuple[int, int], res_m: float, rng: np.random.Generator) 
     m = cv2.GaussianBlur(m.astype(_F32) * _F32(1 / 255.0), (0, 0), 0.05 / wres)
     depth = _F32(0.575) + _F32(0.075) * np.clip(_noise(rng, ws, wres, 2.5), -1.0, 1.0)  # 1 - level
     out = cv2.resize(_F32(1.0) - m * depth, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
-    return np.clip(out, 0.35, 1.0).astype(_F32)
+    return np.ascontiguousarray(np.clip(out[:h, :w], 0.35, 1.0), dtype=_F32)

@@ -1,0 +1,8 @@
+"""Versioned on-disk datasets of paired samples: patches, proprioceptive features and labels, with provenance."""
+
+from .info import FORMAT_VERSION, DatasetInfo, PatchInfo, SourceInfo, describe, format_describe
+from .reader import Dataset, load
+from .writer import DatasetWriter, merge
+
+__all__ = ["FORMAT_VERSION", "Dataset", "DatasetInfo", "DatasetWriter", "PatchInfo", "SourceInfo", "describe",
+           "format_describe", "load", "merge"]

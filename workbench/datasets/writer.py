@@ -1,0 +1,268 @@
+"""Write a dataset atomically with bounded memory (patches go straight to a memmap), and merge datasets into one."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections import Counter
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..errors import WorkbenchError
+from .info import CHANNELS, FILES, INFO_FILE, DatasetInfo, FeatureInfo, PatchInfo, SourceInfo, combine
+from .reader import SAMPLE_COLUMNS, _load_one, check_all, concat_rows, sample_schema
+from .stats import counts_to_json, per_terrain_counts
+
+ROW_GROUP_SIZE = 65536  # fixed, so that the same rows always give the same parquet bytes
+COMPRESSION = "zstd"
+MERGE_CHUNK_BYTES = 64 << 20  # patches copied per step when merging: bounds memory whatever the datasets' size
+_NONE = object()  # "no bad value found", distinct from every value a column can hold
+
+
+class DatasetWriter:
+    """Collect one dataset under a temporary sibling directory; `close()` renames it into place.
+
+    Left through an exception (or `abort()`), nothing is left at `out`, and a dataset already there (force=True)
+    is kept until the finished one replaces it.
+    """
+
+    def __init__(self, out: str | os.PathLike, n_samples: int, n_views: int, feature_names: Sequence[str],
+                 feature_groups: dict[str, bool], config: dict[str, Any], force: bool = False,
+                 patch: PatchInfo | None = None):
+        self.out = Path(out)
+        self.n_samples, self.n_views = int(n_samples), int(n_views)
+        if self.n_samples < 0 or self.n_views < 1:
+            raise ValueError(f"need n_samples >= 0 and n_views >= 1, not {n_samples} and {n_views}")
+        names = [str(n) for n in feature_names]
+        if len(set(names)) != len(names):
+            raise ValueError("feature names must be unique")
+        if not all(isinstance(on, bool) for on in feature_groups.values()):
+            raise ValueError("feature_groups values must be booleans")
+        try:
+            json.dumps(config, allow_nan=False)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"config must be plain JSON data: {e}") from None
+        self.features = FeatureInfo(names=names, groups=dict(feature_groups))
+        self.config = config
+        self.force = force
+        self.patch = patch if patch is not None else PatchInfo()
+        _check_target(self.out, force)
+        self._rows: pa.Table | None = None
+        self._sources: list[SourceInfo] = []
+        self._views = np.zeros((self.n_samples, self.n_views), dtype=bool)  # N*V bytes: small enough to hold
+        self._set = np.zeros(self.n_samples, dtype=bool)  # which samples have had their patches set
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        # Per-process name: two writers aiming at the same place do not trample each other's files.
+        self._tmp = self.out.with_name(f".{self.out.name}.partial-{os.getpid()}")
+        _remove(self._tmp)
+        self._tmp.mkdir()
+        self._open = True
+        try:
+            s = self.patch.size_px
+            self._patches = np.lib.format.open_memmap(
+                self._tmp / FILES["patches"], mode="w+", dtype=np.uint8,
+                shape=(self.n_samples, self.n_views, s, s, CHANNELS))
+        except BaseException:
+            self.abort()
+            raise
+
+    def set_patches(self, i: int, patches: np.ndarray, valid: np.ndarray) -> None:
+        """Patches [V, S, S, 3] uint8 of sample `i` and which of them are valid [V]; any order, any number of times."""
+        if not 0 <= i < self.n_samples:
+            raise IndexError(f"sample {i} out of range for {self.n_samples} samples")
+        self.set_patch_block(i, np.asarray(patches)[None], np.asarray(valid)[None])
+
+    def set_patch_block(self, start: int, patches: np.ndarray, valid: np.ndarray) -> None:
+        """Patches [n, V, S, S, 3] and validity [n, V] of samples start..start+n."""
+        self._check_open()
+        s = self.patch.size_px
+        patches, valid = np.asarray(patches), np.asarray(valid)
+        n = len(patches)
+        if patches.dtype != np.uint8 or patches.shape[1:] != (self.n_views, s, s, CHANNELS):
+            raise ValueError(f"patches must be uint8 [n, {self.n_views}, {s}, {s}, {CHANNELS}], "
+                             f"not {patches.dtype} {list(patches.shape)}")
+        if valid.dtype != np.bool_ or valid.shape != (n, self.n_views):
+            raise ValueError(f"valid must be bool [{n}, {self.n_views}], not {valid.dtype} {list(valid.shape)}")
+        if not (0 <= start and start + n <= self.n_samples):
+            raise IndexError(f"samples {start}..{start + n} out of range for {self.n_samples} samples")
+        if not valid.all():
+            # An invalid view holds zeros: whatever the caller left there is never trained on, nor hashed.
+            patches = np.where(valid[:, :, None, None, None], patches, np.uint8(0))
+        self._patches[start:start + n] = patches
+        self._views[start:start + n] = valid
+        self._set[start:start + n] = True
+
+    def set_rows(self, columns: dict[str, Any]) -> None:
+        """All N rows at once: id, source, time_s, stamp_ns, x, y, yaw, speed, terrain (str | None), features [N, F]."""
+        self._check_open()
+        want = list(SAMPLE_COLUMNS) + ["features"]
+        missing, unknown = [c for c in want if c not in columns], [c for c in columns if c not in want]
+        if missing or unknown:
+            raise ValueError(f"set_rows: missing columns {missing}, unknown columns {unknown}")
+        n, arrays = self.n_samples, []
+        for name, typ in SAMPLE_COLUMNS.items():
+            if pa.types.is_string(typ):
+                values = list(columns[name])
+                allowed = (str, type(None)) if name == "terrain" else str
+                bad = next((v for v in values if not isinstance(v, allowed)), _NONE)
+                if bad is not _NONE:
+                    raise ValueError(f"set_rows: {name} values must be {'str or None' if name == 'terrain' else 'str'},"
+                                     f" not {type(bad).__name__}")
+                arrays.append(pa.array(values, type=typ))
+            else:
+                values = np.asarray(columns[name])
+                if values.ndim != 1:
+                    raise ValueError(f"set_rows: {name} must be 1-D, not shape {list(values.shape)}")
+                if pa.types.is_integer(typ):
+                    if values.size and not np.issubdtype(values.dtype, np.integer):
+                        raise ValueError(f"set_rows: {name} must be integers, not {values.dtype}")
+                    info = np.iinfo(typ.to_pandas_dtype())
+                    if values.size and (values.min() < info.min or values.max() > info.max):
+                        raise ValueError(f"set_rows: {name} out of range for {typ}")
+                arrays.append(pa.array(values.astype(typ.to_pandas_dtype()), type=typ))
+            if len(arrays[-1]) != n:
+                raise ValueError(f"set_rows: {name} has {len(arrays[-1])} rows, expected {n}")
+        n_features = len(self.features.names)
+        features = np.asarray(columns["features"], dtype=np.float32)
+        if features.shape != (n, n_features):
+            raise ValueError(f"set_rows: features must be [{n}, {n_features}], not {list(features.shape)}")
+        flat = pa.array(np.ascontiguousarray(features).reshape(-1), type=pa.float32())
+        arrays.append(pa.FixedSizeListArray.from_arrays(flat, n_features))
+        ids = arrays[0].to_pylist()
+        if len(set(ids)) != len(ids):
+            dup = next(i for i, c in Counter(ids).items() if c > 1)
+            raise ValueError(f"set_rows: sample id {dup!r} is not unique")
+        self._rows = pa.Table.from_arrays(arrays, schema=sample_schema(n_features))
+
+    def add_source(self, source: SourceInfo) -> int:
+        """Register a recording; returns its index, which the rows' `source` column refers to."""
+        self._check_open()
+        self._sources.append(replace(source, dropped=dict(source.dropped), warnings=list(source.warnings)))
+        return len(self._sources) - 1
+
+    def close(self) -> Path:
+        """Write the remaining files and rename the dataset into place; returns `out`."""
+        self._check_open()
+        try:
+            info = self._finish()
+            (self._tmp / INFO_FILE).write_text(info.to_json())  # last: a directory with info.json is complete
+            self._install()
+        except BaseException:
+            self.abort()
+            raise
+        self._open = False
+        return self.out
+
+    def _finish(self) -> DatasetInfo:
+        if not self._set.all():
+            missing = np.flatnonzero(~self._set)
+            raise ValueError(f"patches not set for {len(missing)} of {self.n_samples} samples (first: {missing[0]})")
+        if self._rows is None:
+            raise ValueError("set_rows() was not called")
+        source = self._rows.column("source").to_numpy()
+        if len(source) and (source.min() < 0 or source.max() >= len(self._sources)):
+            raise ValueError(f"rows refer to source {source.max()} but only {len(self._sources)} were added")
+        counts = np.bincount(source, minlength=len(self._sources)) if len(source) else [0] * len(self._sources)
+        for i, s in enumerate(self._sources):
+            if s.n_samples is None:
+                s.n_samples = int(counts[i])
+            elif s.n_samples != counts[i]:
+                raise ValueError(f"source {i} ({s.path}) says {s.n_samples} samples, the rows hold {counts[i]}")
+        pq.write_table(self._rows, self._tmp / FILES["samples"], row_group_size=ROW_GROUP_SIZE,
+                       compression=COMPRESSION)
+        self._patches.flush()
+        del self._patches  # unmap before the rename, so the bytes on disk are final
+        np.save(self._tmp / FILES["views"], self._views, allow_pickle=False)
+        labels = self._rows.column("terrain").to_pylist()
+        return DatasetInfo(n_samples=self.n_samples, n_views=self.n_views, patch=self.patch, features=self.features,
+                           config=self.config, per_terrain=counts_to_json(per_terrain_counts(labels)),
+                           sources=self._sources)
+
+    def _install(self) -> None:
+        if not (self.out.exists() or self.out.is_symlink()):
+            os.rename(self._tmp, self.out)
+            return
+        if not self.force:
+            raise WorkbenchError("already exists (use --force to overwrite)", self.out)
+        _check_target(self.out, self.force)
+        # Move the old dataset aside, put the new one in place, only then delete the old one.
+        old = self.out.with_name(f".{self.out.name}.old-{os.getpid()}")
+        _remove(old)
+        os.rename(self.out, old)
+        try:
+            os.rename(self._tmp, self.out)
+        except BaseException:
+            os.rename(old, self.out)
+            raise
+        _remove(old)
+
+    def abort(self) -> None:
+        """Discard everything written; `out` is left as it was."""
+        self._open = False
+        self.__dict__.pop("_patches", None)  # drop the memmap so its file can go
+        _remove(self._tmp)
+
+    def _check_open(self) -> None:
+        if not self._open:
+            raise ValueError("the dataset writer is closed")
+
+    def __enter__(self) -> "DatasetWriter":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            if self._open:  # the caller may have closed it already
+                self.close()
+        else:
+            self.abort()
+
+
+def merge(inputs: Sequence[str | os.PathLike], out: str | os.PathLike, force: bool = False) -> Path:
+    """Concatenate datasets in order into one at `out` (sources renumbered), copying patches in bounded chunks."""
+    if not inputs:
+        raise WorkbenchError("merge needs at least one dataset")
+    parts = [_load_one(Path(p)) for p in inputs]
+    check_all(parts)
+    info = combine([d.info for d in parts])
+    samples, features = concat_rows(parts)
+    columns = {name: samples[name].to_numpy() for name in SAMPLE_COLUMNS}
+    columns["id"], columns["terrain"] = list(samples["id"]), list(samples["terrain"])
+    columns["features"] = features
+    with DatasetWriter(out, info.n_samples, info.n_views, info.features.names, info.features.groups, info.config,
+                       force=force, patch=info.patch) as w:
+        for s in info.sources:
+            w.add_source(s)
+        w.set_rows(columns)
+        per_sample = max(1, int(np.prod(parts[0].patches.shape[1:])))
+        chunk = max(1, MERGE_CHUNK_BYTES // per_sample)
+        start = 0
+        for d in parts:
+            for a in range(0, len(d), chunk):
+                w.set_patch_block(start + a, d.patches[a:a + chunk], d.views[a:a + chunk])
+            start += len(d)
+    return Path(out)
+
+
+def _check_target(out: Path, force: bool) -> None:
+    if not (out.exists() or out.is_symlink()):
+        return
+    if not force:
+        raise WorkbenchError("already exists (use --force to overwrite)", out)
+    # --force replaces a dataset, never anything else: a mistyped --out must not delete someone's directory.
+    if out.is_dir() and not out.is_symlink() and not (out / INFO_FILE).is_file() and any(out.iterdir()):
+        raise WorkbenchError("exists and is not a workbench dataset; refusing to overwrite it", out)
+    if not out.is_dir() and not out.is_symlink():
+        raise WorkbenchError("exists and is not a directory; refusing to overwrite it", out)
+
+
+def _remove(path: Path) -> None:
+    if path.is_symlink() or path.is_file():
+        path.unlink()
+    elif path.exists():
+        shutil.rmtree(path)

@@ -1,0 +1,78 @@
+"""Pass two over a recording: decode the camera frames the plan needs and warp each straight into its patches."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from ..errors import WorkbenchError
+from ..ros.reader import Recording
+from .calibration import Calibration
+from .sampling import SamplePlan
+
+
+def decode_image(msg, msgtype: str) -> np.ndarray | None:
+    """BGR pixels of a CompressedImage or Image message; None if undecodable."""
+    data = np.frombuffer(bytes(msg.data), np.uint8)
+    if msgtype.endswith("CompressedImage"):
+        return cv2.imdecode(data, cv2.IMREAD_COLOR)
+    h, w, step, enc = int(msg.height), int(msg.width), int(msg.step), str(msg.encoding).lower()
+    if len(data) != step * h:
+        # The ROS1 Spot driver publishes JPEG sources as `rgb8` Images holding the JPEG bytes.
+        return cv2.imdecode(data, cv2.IMREAD_COLOR)
+    rows = data.reshape(h, step)
+    if enc in ("rgb8", "bgr8"):
+        img = rows[:, : w * 3].reshape(h, w, 3)
+        return cv2.cvtColor(img, cv2.COLOR_RGB2BGR) if enc == "rgb8" else img.copy()
+    if enc == "mono8":
+        return cv2.cvtColor(rows[:, :w], cv2.COLOR_GRAY2BGR)
+    raise WorkbenchError(f"image encoding {enc!r} is not supported (rgb8, bgr8, mono8, or compressed)")
+
+
+def extract_patches(rec: Recording, topic: str, msgtype: str, log_order: np.ndarray, plan: SamplePlan,
+                    calib: Calibration, patch_px: int, emit: Callable[[int, np.ndarray, np.ndarray], None],
+                    progress: Callable[[int], None] | None = None) -> int:
+    """Calls `emit(sample, patches (V, px, px, 3) RGB, valid (V,))` once per sample, in sample order as
+    samples complete; returns the number of frames that failed to decode. Holds only open samples in memory."""
+    n, v = plan.frames.shape
+    sorted_of_log = np.empty_like(log_order)
+    sorted_of_log[log_order] = np.arange(len(log_order))
+    users: dict[int, list[tuple[int, int]]] = {}
+    for i in range(n):
+        for j in range(v):
+            if plan.frames[i, j] >= 0:
+                users.setdefault(int(plan.frames[i, j]), []).append((i, j))
+    remaining = (plan.frames >= 0).sum(1)
+    last_frame = plan.frames.max(1)
+    buf: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    next_emit, bad = 0, 0
+    for log_idx, m in enumerate(rec.messages([topic])):
+        f = int(sorted_of_log[log_idx])
+        if f not in users:
+            continue
+        img = decode_image(m.msg, msgtype)
+        if img is None:
+            bad += 1
+        elif calib.undistort is not None:
+            img = cv2.remap(img, *calib.undistort, cv2.INTER_LINEAR)
+        for i, j in users.pop(f):
+            patches, valid = buf.setdefault(i, (np.zeros((v, patch_px, patch_px, 3), np.uint8), np.zeros(v, bool)))
+            if img is not None:
+                patch = cv2.warpPerspective(img, plan.homographies[i, j], (patch_px, patch_px),
+                                            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP)
+                patches[j] = patch[..., ::-1]
+                valid[j] = True
+            remaining[i] -= 1
+        while next_emit < n and remaining[next_emit] == 0 and (next_emit in buf or last_frame[next_emit] < 0):
+            patches, valid = buf.pop(next_emit, (np.zeros((v, patch_px, patch_px, 3), np.uint8), np.zeros(v, bool)))
+            emit(next_emit, patches, valid)
+            next_emit += 1
+            if progress is not None:
+                progress(next_emit)
+    while next_emit < n:  # frames missing from the second pass (should not happen): emit what there is
+        patches, valid = buf.pop(next_emit, (np.zeros((v, patch_px, patch_px, 3), np.uint8), np.zeros(v, bool)))
+        emit(next_emit, patches, valid)
+        next_emit += 1
+    return bad

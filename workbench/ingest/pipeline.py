@@ -1,0 +1,161 @@
+"""Ingest: recordings → a labeled, paired vision/proprio dataset, one shard per recording merged in input order."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import shutil
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .. import __version__
+from ..datasets import DatasetWriter, merge
+from ..datasets.info import SourceInfo
+from ..errors import WorkbenchError
+from ..ros.reader import open_recording
+from . import labels as labelling
+from .calibration import calibrate
+from .config import IngestConfig
+from .features import GROUPS, feature_names
+from .patches import extract_patches
+from .sampling import plan_samples
+from .streams import read_streams
+from .topics import resolve
+from .windows import proprio_features
+
+
+@dataclass(frozen=True)
+class Labels:
+    terrain: str | None = None  # the whole log is this terrain
+    ranges: tuple[labelling.LabelRange, ...] | None = None  # or these time ranges (else unlabeled)
+    path: str | None = None  # where the ranges came from, for messages
+
+
+@dataclass
+class ShardReport:
+    path: str
+    n_samples: int
+    per_terrain: dict[str, int]
+    dropped: dict[str, int]
+    warnings: list[str]
+    seconds: float  # log duration
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    for f in files:
+        with open(f, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    return h.hexdigest()
+
+
+def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: Labels, source_label: str,
+                     progress: Callable[[str, float], None] | None = None) -> ShardReport:
+    """Write the one-recording dataset of `path` to `out`; `progress(stage, fraction)` as it goes."""
+    path = Path(path)
+    rec = open_recording(path)
+    notes = list(rec.warnings)
+    roles = resolve(rec, config.topics)
+    streams = read_streams(rec, roles)
+    notes += streams.notes
+    if progress:
+        progress("read", 0.4)
+    duration = (streams.end_ns - streams.start_ns) / 1e9
+    if labels.ranges is not None:
+        labelling.check_ranges_fit(list(labels.ranges), duration, labels.path, path)
+    calib, cal_notes = calibrate(streams, config.camera_fallback, config.ground_z)
+    notes += cal_notes
+    plan, dropped = plan_samples(streams, calib, config.sampling, config.gaps, config.ground_z)
+    feats, usable, d2 = proprio_features(streams, plan.t, config.features, config.gaps)
+    for k, v in d2.items():
+        dropped[k] = dropped.get(k, 0) + v
+    keep = np.flatnonzero(usable)
+    if keep.size == 0:
+        why = "; ".join(f"{k}: {v}" for k, v in dropped.items()) or "the robot did not move"
+        raise WorkbenchError(f"no samples: no pose along the path has both a camera view and proprioception ({why})",
+                             path)
+    plan = dataclasses.replace(plan, **{f.name: getattr(plan, f.name)[keep] for f in dataclasses.fields(plan)})
+    feats = feats[keep]
+    time_s = (plan.t - streams.start_ns) / 1e9
+    terrain = labelling.assign(time_s, labels.terrain, list(labels.ranges) if labels.ranges is not None else None)
+    groups = {g: (g != "feet" or streams.feet is not None) for g in GROUPS}
+    names = feature_names(config.features, tuple(g for g, on in groups.items() if on))
+    assert len(names) == feats.shape[1]
+    if streams.feet_missing:
+        notes.append(f"feet features absent: {streams.feet_missing}")
+    n, v = plan.frames.shape
+    with DatasetWriter(out, n, v, names, groups, _config_dict(config)) as writer:
+        bad = extract_patches(rec, roles.camera, roles.camera_type, streams.camera_log_order, plan, calib,
+                              config.sampling.patch_px, writer.set_patches,
+                              (lambda k: progress("patches", 0.4 + 0.6 * k / n)) if progress else None)
+        if bad:
+            notes.append(f"{roles.camera}: {bad} frames could not be decoded; their views are marked invalid")
+        writer.set_rows({
+            "id": [f"{source_label}:{i}" for i in range(n)], "source": np.zeros(n, np.int32), "time_s": time_s,
+            "stamp_ns": plan.t, "x": plan.x, "y": plan.y, "yaw": plan.yaw, "speed": plan.speed, "terrain": terrain,
+            "features": feats,
+        })
+        writer.add_source(SourceInfo(path=str(path), size_bytes=_size(path), sha256=sha256(path), format=rec.format,
+                                     duration_s=duration, n_samples=n, dropped=dict(sorted(dropped.items())),
+                                     warnings=notes))
+    per = {}
+    for t in terrain:
+        per[str(t)] = per.get(str(t), 0) + 1
+    return ShardReport(str(path), n, per, dict(sorted(dropped.items())), notes, duration)
+
+
+def _size(path: Path) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file()) if path.is_dir() else path.stat().st_size
+
+
+def _config_dict(config: IngestConfig) -> dict:
+    d = dataclasses.asdict(config)
+    d["workbench_version"] = __version__
+    return d
+
+
+def _shard_job(args) -> ShardReport:
+    path, out, config, labels, label, quiet = args
+    return ingest_recording(path, out, config, labels, label)
+
+
+def ingest(paths: list[str | Path], out: str | Path, config: IngestConfig, labels: Labels, jobs: int = 1,
+           force: bool = False, on_shard: Callable[[ShardReport], None] | None = None,
+           progress: Callable[[str, float], None] | None = None) -> list[ShardReport]:
+    """Ingest every recording into a shard (in parallel with `jobs`) and merge them, in input order, into `out`."""
+    out = Path(out)
+    if out.exists() and not force:
+        raise WorkbenchError("already exists (use --force to overwrite)", out)
+    if not out.parent.exists():
+        raise WorkbenchError("output folder does not exist", out.parent)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.shards-", dir=out.parent))
+    try:
+        shard_dirs = [tmp / f"shard-{i:05d}" for i in range(len(paths))]
+        tasks = [(p, d, config, labels, str(i), True) for i, (p, d) in enumerate(zip(paths, shard_dirs))]
+        reports: list[ShardReport] = []
+        if jobs <= 1 or len(paths) == 1:
+            for i, task in enumerate(tasks):
+                cb = (lambda stage, f, i=i: progress(stage, (i + f) / len(tasks))) if progress else None
+                reports.append(ingest_recording(*task[:5], progress=cb))
+                if on_shard:
+                    on_shard(reports[-1])
+        else:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                for i, rep in enumerate(pool.map(_shard_job, tasks)):
+                    reports.append(rep)
+                    if on_shard:
+                        on_shard(rep)
+                    if progress:
+                        progress("shards", (i + 1) / len(tasks))
+        merge(shard_dirs, out, force=force)
+        return reports
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)

@@ -1,0 +1,175 @@
+"""Pass one over a recording: every stream but the camera pixels, as time-sorted numpy arrays."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import WorkbenchError
+from ..geometry import quat_to_matrix, transform, yaw_of
+from ..ros.reader import Recording, field as msg_field, stamp_ns
+from .features import JOINTS
+from .topics import Roles
+
+LEG_JOINTS = tuple(n[: -len("_pos")] for n in JOINTS[:12])  # front_left_hip_x ... rear_right_knee
+
+
+@dataclass
+class Series:
+    """One stream: capture times (ns, strictly increasing) and values (n, C)."""
+
+    t: np.ndarray
+    v: np.ndarray
+
+
+@dataclass
+class CameraInfo:
+    width: int
+    height: int
+    k: np.ndarray  # 3x3
+    d: np.ndarray  # distortion coefficients
+    model: str
+    frame_id: str
+
+
+@dataclass
+class Streams:
+    imu: Series  # ang_vel x, y; lin_acc z
+    joints: Series  # 12 positions then 12 velocities, canonical order
+    feet: Series | None  # penetration mean per foot (4), contact fraction, slip speed
+    odom: Series  # x, y, z, yaw (unwrapped)
+    camera_t: np.ndarray  # capture time per camera message, in log order (ns)
+    camera_log_order: np.ndarray  # index into log order of each time-sorted camera frame
+    camera_frame: str
+    camera_info: CameraInfo
+    body_frame: str
+    odom_frame: str
+    static_tf: dict[str, tuple[str, np.ndarray]]  # child -> (parent, 4x4 parent_T_child)
+    start_ns: int
+    end_ns: int
+    feet_missing: str | None = None  # why the feet group is absent
+    notes: list[str] = field(default_factory=list)  # warnings for the report
+
+
+class _Collector:
+    def __init__(self, name: str):
+        self.name, self.t, self.v, self.log_fallback = name, [], [], 0
+
+    def add(self, header, log_ns: int, values) -> None:
+        if header is None:  # a type without a header (FootStateArray): the log time is all there is
+            t = log_ns
+        else:
+            t = stamp_ns(header)
+            if t == 0:
+                t, self.log_fallback = log_ns, self.log_fallback + 1
+        self.t.append(t)
+        self.v.append(values)
+
+    def series(self, notes: list[str], width: int) -> Series:
+        t = np.asarray(self.t, np.int64)
+        v = np.asarray(self.v, np.float64).reshape(len(t), width)
+        if self.log_fallback:
+            notes.append(f"{self.name}: {self.log_fallback} messages without header stamps; used their log times")
+        order = np.argsort(t, kind="stable")
+        if np.any(np.diff(order) < 0):
+            notes.append(f"{self.name}: {int(np.sum(np.diff(t) < 0))} messages out of order; sorted by stamp")
+        t, v = t[order], v[order]
+        keep = np.concatenate([[True], np.diff(t) > 0]) if len(t) else np.zeros(0, bool)
+        if not keep.all():
+            notes.append(f"{self.name}: {int((~keep).sum())} duplicate stamps dropped")
+        return Series(t[keep], v[keep])
+
+
+def _joint_index(names) -> np.ndarray:
+    short = [n.split("/")[-1] for n in names]  # spot_ros2 prefixes joint names with the robot's name
+    try:
+        return np.array([short.index(j) for j in LEG_JOINTS])
+    except ValueError:
+        return np.zeros(0, int)
+
+
+def read_streams(rec: Recording, roles: Roles) -> Streams:
+    imu, joints, feet, odom = (_Collector(n) for n in (roles.imu, roles.joints, roles.feet or "feet", roles.odometry))
+    camera_t, camera_frame, info = [], None, None
+    static: dict[str, tuple[str, np.ndarray]] = {}
+    body = odom_frame = None
+    feet_missing = None if roles.feet else "no spot_msgs/FootStateArray topic"
+    bad_joints = 0
+    topics = [t for t in (roles.imu, roles.joints, roles.feet, roles.odometry, roles.camera, roles.camera_info,
+                          roles.tf_static, roles.tf) if t]
+    for m in rec.messages(topics):
+        msg = m.msg
+        if m.topic == roles.imu:
+            w, a = msg.angular_velocity, msg.linear_acceleration
+            imu.add(msg.header, m.log_time_ns, (w.x, w.y, a.z))
+        elif m.topic == roles.joints:
+            idx = _joint_index(msg.name)
+            pos = np.asarray(msg.position, float)
+            if idx.size == 0 or len(pos) < len(msg.name):
+                bad_joints += 1
+                continue
+            vel = np.asarray(msg.velocity, float)
+            vel = vel[idx] if len(vel) == len(pos) else np.full(12, np.nan)
+            joints.add(msg.header, m.log_time_ns, np.concatenate([pos[idx], vel]))
+        elif m.topic == roles.feet:
+            states = list(msg.states)
+            if len(states) != 4 or not all(hasattr(s, "terrain") for s in states):
+                feet_missing = feet_missing or "FootState carries no terrain estimate (e.g. spot_ros2)"
+                continue
+            contact = np.array([int(s.contact) == 1 for s in states])
+            pen = [float(s.terrain.visual_surface_ground_penetration_mean) for s in states]
+            slip = [np.hypot(s.terrain.foot_slip_velocity_rt_frame.x, s.terrain.foot_slip_velocity_rt_frame.y)
+                    for s in states]
+            slip_c = float(np.dot(slip, contact) / max(contact.sum(), 1))
+            feet.add(getattr(msg, "header", None), m.log_time_ns, (*pen, contact.mean(), slip_c))
+        elif m.topic == roles.odometry:
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            body, odom_frame = body or msg.child_frame_id, odom_frame or msg.header.frame_id
+            odom.add(msg.header, m.log_time_ns, (p.x, p.y, p.z, yaw_of(quat_to_matrix(q.x, q.y, q.z, q.w))))
+        elif m.topic == roles.camera:
+            t = stamp_ns(msg.header)
+            camera_t.append(t if t else m.log_time_ns)
+            camera_frame = camera_frame or msg.header.frame_id
+        elif m.topic == roles.camera_info:
+            if info is None:
+                info = CameraInfo(int(msg.width), int(msg.height), np.asarray(msg_field(msg, "k"), float).reshape(3, 3),
+                                  np.asarray(msg_field(msg, "d"), float), str(msg.distortion_model), msg.header.frame_id)
+        elif m.topic in (roles.tf_static, roles.tf):
+            for tf in msg.transforms:
+                if m.topic == roles.tf and tf.child_frame_id == body:
+                    continue  # odometry moves the body; only mounts are wanted here
+                tr, q = tf.transform.translation, tf.transform.rotation
+                static.setdefault(tf.child_frame_id, (tf.header.frame_id,
+                                  transform(quat_to_matrix(q.x, q.y, q.z, q.w), [tr.x, tr.y, tr.z])))
+    notes: list[str] = []
+    if bad_joints:
+        notes.append(f"{roles.joints}: {bad_joints} messages lack the 12 leg joints; skipped")
+    if info is None or info.k[0, 0] <= 0:
+        raise WorkbenchError(f"{roles.camera_info} carries no usable intrinsics", rec.path)
+    series = {
+        "imu": imu.series(notes, 3), "joints": joints.series(notes, 24), "odom": odom.series(notes, 4),
+        "feet": feet.series(notes, 6) if feet.t else None,
+    }
+    for name, s in series.items():
+        if s is not None and len(s.t) < 2:
+            raise WorkbenchError(f"{name} topic has {len(s.t)} usable messages; cannot ingest", rec.path)
+    if not np.isfinite(series["imu"].v).all():
+        bad = np.flatnonzero(~np.isfinite(series["imu"].v).all(1))
+        raise WorkbenchError(f"{roles.imu} has NaN or infinite values in {len(bad)} messages "
+                             f"(first at {(series['imu'].t[bad[0]] - rec.start_ns) / 1e9:.2f} s)", rec.path)
+    for name in ("joints", "odom"):
+        v = series[name].v
+        if name == "joints":
+            v = v[:, :12]
+        if not np.isfinite(v).all():
+            raise WorkbenchError(f"{name} topic has NaN or infinite values", rec.path)
+    j = series["joints"]
+    if np.isnan(j.v[:, 12:]).any():  # drivers that publish no velocities: differentiate positions
+        j.v[:, 12:] = np.gradient(j.v[:, :12], j.t / 1e9, axis=0)
+    series["odom"].v[:, 3] = np.unwrap(series["odom"].v[:, 3])
+    cam_t = np.asarray(camera_t, np.int64)
+    order = np.argsort(cam_t, kind="stable")
+    return Streams(series["imu"], j, series["feet"], series["odom"], cam_t[order], order, camera_frame or info.frame_id,
+                   info, body or "body", odom_frame or "odom", static, int(rec.start_ns), int(rec.end_ns),
+                   feet_missing if series["feet"] is None else None, notes)

@@ -1,0 +1,102 @@
+"""Which topic plays which role: a topic map first, then the known driver names, then the only topic of the type."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, fields
+
+from ..errors import WorkbenchError
+from ..ros.reader import Recording
+from .config import TopicMap
+
+IMAGE_TYPES = ("sensor_msgs/msg/CompressedImage", "sensor_msgs/msg/Image")
+TYPES = {
+    "camera": IMAGE_TYPES,
+    "camera_info": ("sensor_msgs/msg/CameraInfo",),
+    "imu": ("sensor_msgs/msg/Imu",),
+    "joints": ("sensor_msgs/msg/JointState",),
+    "feet": ("spot_msgs/msg/FootStateArray",),
+    "odometry": ("nav_msgs/msg/Odometry",),
+    "tf": ("tf2_msgs/msg/TFMessage",),
+    "tf_static": ("tf2_msgs/msg/TFMessage",),
+}
+REQUIRED = ("camera", "camera_info", "imu", "joints", "odometry")
+
+# Known names, most specific first: what `workbench simulate` and the paper's robot write, the ROS1 Spot
+# driver, and spot_ros2 (whose topics live under /<spot_name>/).
+DEFAULTS = {
+    "camera": [r"/camera/rgb/image_raw/compressed", r"/spot/camera/frontleft/image", r"/[^/]+/camera/frontleft/compressed",
+               r"/[^/]+/camera/frontleft/image"],
+    "camera_info": [r"/camera/rgb/camera_info", r"/spot/camera/frontleft/camera_info", r"/[^/]+/camera/frontleft/camera_info"],
+    "imu": [r"/vectornav/IMU", r"/[^/]+/imu_sensor_broadcaster/imu", r"/imu"],
+    "joints": [r"/joint_states", r"/[^/]+/joint_states"],
+    "feet": [r"/spot/status/feet", r"/[^/]+/status/feet"],
+    "odometry": [r"/odom", r"/spot/odometry", r"/[^/]+/odometry"],
+    "tf": [r"/tf"],
+    "tf_static": [r"/tf_static"],
+}
+
+
+@dataclass(frozen=True)
+class Roles:
+    camera: str
+    camera_info: str
+    imu: str
+    joints: str
+    odometry: str
+    feet: str | None
+    tf: str | None
+    tf_static: str | None
+    camera_type: str  # sensor_msgs/msg/CompressedImage or sensor_msgs/msg/Image
+
+
+def resolve(rec: Recording, overrides: TopicMap) -> Roles:
+    present = {t.name: t.msgtype for t in rec.topics if t.count > 0}
+    listing = ", ".join(f"{n} ({t.split('/')[-1]})" for n, t in sorted(present.items())) or "none"
+    chosen: dict[str, str | None] = {}
+    for f in fields(TopicMap):
+        role, types = f.name, TYPES[f.name]
+        name = getattr(overrides, role)
+        if name:
+            if name not in present:
+                raise WorkbenchError(f"topic map names {name} for {role}, but the log has no such topic; "
+                                     f"topics present: {listing}", rec.path)
+            if present[name] not in types:
+                raise WorkbenchError(f"topic {name} is {present[name]}, not the {role} type {types[0]}", rec.path)
+            chosen[role] = name
+            continue
+        chosen[role] = _find(role, types, present, chosen, rec, listing)
+    for role in REQUIRED:
+        if chosen[role] is None:
+            raise WorkbenchError(f"no {role} topic ({' or '.join(TYPES[role])}); topics present: {listing}", rec.path)
+    cam = chosen["camera"]
+    return Roles(cam, chosen["camera_info"], chosen["imu"], chosen["joints"], chosen["odometry"], chosen["feet"],
+                 chosen["tf"], chosen["tf_static"], present[cam])
+
+
+def _find(role, types, present, chosen, rec, listing) -> str | None:
+    for pattern in DEFAULTS[role]:
+        hits = sorted(n for n, t in present.items() if t in types and re.fullmatch(pattern, n))
+        if hits:
+            return hits[0]
+    candidates = sorted(n for n, t in present.items() if t in types and n not in chosen.values())
+    if role in ("tf", "tf_static"):
+        return None  # only by name: both share a type, and neither is required
+    if role == "camera_info" and chosen.get("camera") and len(candidates) > 1:
+        # The camera's own calibration shares its namespace.
+        cam = chosen["camera"]
+        candidates.sort(key=lambda n: -len(_common_prefix(n, cam)))
+        return candidates[0]
+    if len(candidates) == 1:
+        return candidates[0]
+    if len(candidates) > 1:
+        raise WorkbenchError(f"several {role} topics ({', '.join(candidates)}); name one in a topic map "
+                             f"(--topics FILE.toml, [topics] {role} = \"...\")", rec.path)
+    return None
+
+
+def _common_prefix(a: str, b: str) -> str:
+    n = 0
+    while n < min(len(a), len(b)) and a[n] == b[n]:
+        n += 1
+    return a[:n]
