@@ -13,6 +13,15 @@ echo "== one of them in full"
 $WB inspect recordings/concrete_day.mcap
 
 echo
+echo "== ingest: the known terrains, labeled (one dataset each), and the novel logs as an unlabeled adaptation set"
+$WB ingest recordings/concrete_day.mcap --terrain concrete --out "$OUT/concrete" --force
+$WB ingest recordings/grass_day.bag --terrain grass --out "$OUT/grass" --force
+$WB ingest recordings/marble_rocks_day.mcap --terrain marble_rocks --out "$OUT/marble_rocks" --force
+$WB ingest recordings/pebble_pavement_day.mcap recordings/bush_day.mcap recordings/grass_night.mcap \
+  recordings/mud_day.mcap --out "$OUT/novel" --jobs 2 --force
+$WB info "$OUT/novel"
+
+echo
 echo "== a fresh recording of evaluation world 2 (pebble-pavement path beside grass), at night"
 $WB simulate env2 --lighting night --duration 10 --seed 7 --out "$OUT/env2_night.mcap" --force
 $WB inspect "$OUT/env2_night.mcap"

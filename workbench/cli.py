@@ -133,11 +133,12 @@ def cmd_ingest(args: argparse.Namespace) -> int:
 
     def on_shard(rep) -> None:
         if not args.quiet:
-            per = ", ".join(f"{k} {v}" for k, v in sorted(rep.per_terrain.items()))
+            per = ", ".join(f"{k or 'unlabeled'} {v}" for k, v in rep.per_terrain.items())
             msg = f"  {rep.path}: {rep.n_samples} samples ({per})"
             (bar.write if bar is not None else print)(msg)
-            for w in rep.warnings:
-                (bar.write if bar is not None else print)(f"    warning: {w}")
+        for w in rep.warnings:  # even with --quiet: a warning says the data is not what the log promised
+            msg = f"workbench ingest: warning: {rep.path}: {w}"
+            bar.write(msg, file=sys.stderr) if bar is not None else print(msg, file=sys.stderr)
 
     def progress(stage: str, frac: float) -> None:
         if bar is not None:
@@ -150,7 +151,7 @@ def cmd_ingest(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     if not args.quiet:
-        per: dict[str, int] = {}
+        per: dict[str | None, int] = {}
         dropped: dict[str, int] = {}
         for rep in reports:
             for k, v in rep.per_terrain.items():
@@ -159,8 +160,8 @@ def cmd_ingest(args: argparse.Namespace) -> int:
                 dropped[k] = dropped.get(k, 0) + v
         n = sum(r.n_samples for r in reports)
         print(f"wrote {args.out}: {n} samples from {len(reports)} recordings ({sum(r.seconds for r in reports):.1f} s of log)")
-        for k, v in sorted(per.items()):
-            print(f"  {'unlabeled' if k == 'None' else k:<20} {v:6d}")
+        for k, v in sorted(per.items(), key=lambda kv: (kv[0] is None, kv[0] or "")):
+            print(f"  {k or 'unlabeled':<20} {v:6d}")
         if dropped:
             print("  dropped poses: " + "; ".join(f"{k}: {v}" for k, v in sorted(dropped.items())))
     return 0

@@ -156,7 +156,7 @@ def truncate(src: str | os.PathLike, dst: str | os.PathLike, fraction: float) ->
 
 
 # --------------------------------------------------------------------------------------------------- variants
-# Each returns a rewrite function (and sometimes a typestore / flush); `derive(src, dst, variant)` writes it.
+# Each returns a Variant (a rewrite function, sometimes a typestore or a flush); `variant(src, dst)` writes it.
 
 
 @dataclasses.dataclass

@@ -21,7 +21,7 @@ from .stats import counts_to_json, per_terrain_counts
 
 ROW_GROUP_SIZE = 65536  # fixed, so that the same rows always give the same parquet bytes
 COMPRESSION = "zstd"
-MERGE_CHUNK_BYTES = 64 << 20  # patches copied per step when merging: bounds memory whatever the datasets' size
+MERGE_CHUNK_BYTES = 8 * 1024 * 1024  # patch bytes copied at a time by merge(): bounds its memory
 _NONE = object()  # "no bad value found", distinct from every value a column can hold
 
 
@@ -65,9 +65,16 @@ class DatasetWriter:
         self._open = True
         try:
             s = self.patch.size_px
-            self._patches = np.lib.format.open_memmap(
-                self._tmp / FILES["patches"], mode="w+", dtype=np.uint8,
-                shape=(self.n_samples, self.n_views, s, s, CHANNELS))
+            # Plain positioned writes, not a memmap: written pages then belong to the page cache, not to this
+            # process, so its memory stays flat however long the log.
+            self._patches = open(self._tmp / FILES["patches"], "wb")
+            shape = (self.n_samples, self.n_views, s, s, CHANNELS)
+            np.lib.format.write_array_header_1_0(
+                self._patches, {"descr": np.lib.format.dtype_to_descr(np.dtype(np.uint8)), "fortran_order": False,
+                                "shape": shape})
+            self._offset = self._patches.tell()
+            self._per_sample = int(np.prod(shape[1:]))
+            self._patches.truncate(self._offset + self.n_samples * self._per_sample)
         except BaseException:
             self.abort()
             raise
@@ -94,7 +101,8 @@ class DatasetWriter:
         if not valid.all():
             # An invalid view holds zeros: whatever the caller left there is never trained on, nor hashed.
             patches = np.where(valid[:, :, None, None, None], patches, np.uint8(0))
-        self._patches[start:start + n] = patches
+        self._patches.seek(self._offset + start * self._per_sample)
+        self._patches.write(np.ascontiguousarray(patches).tobytes())
         self._views[start:start + n] = valid
         self._set[start:start + n] = True
 
@@ -176,8 +184,7 @@ class DatasetWriter:
                 raise ValueError(f"source {i} ({s.path}) says {s.n_samples} samples, the rows hold {counts[i]}")
         pq.write_table(self._rows, self._tmp / FILES["samples"], row_group_size=ROW_GROUP_SIZE,
                        compression=COMPRESSION)
-        self._patches.flush()
-        del self._patches  # unmap before the rename, so the bytes on disk are final
+        self._patches.close()
         np.save(self._tmp / FILES["views"], self._views, allow_pickle=False)
         labels = self._rows.column("terrain").to_pylist()
         return DatasetInfo(n_samples=self.n_samples, n_views=self.n_views, patch=self.patch, features=self.features,
@@ -205,7 +212,9 @@ class DatasetWriter:
     def abort(self) -> None:
         """Discard everything written; `out` is left as it was."""
         self._open = False
-        self.__dict__.pop("_patches", None)  # drop the memmap so its file can go
+        f = self.__dict__.pop("_patches", None)
+        if f is not None:
+            f.close()
         _remove(self._tmp)
 
     def _check_open(self) -> None:
@@ -244,9 +253,21 @@ def merge(inputs: Sequence[str | os.PathLike], out: str | os.PathLike, force: bo
         start = 0
         for d in parts:
             for a in range(0, len(d), chunk):
-                w.set_patch_block(start + a, d.patches[a:a + chunk], d.views[a:a + chunk])
+                w.set_patch_block(start + a, read_patch_block(d.path, a, chunk, d.patches.shape), d.views[a:a + chunk])
             start += len(d)
     return Path(out)
+
+
+def read_patch_block(folder: Path, start: int, n: int, shape: tuple[int, ...]) -> np.ndarray:
+    """Patches start..start+n of a dataset by plain reads (a memmap's pages would count as this process's memory)."""
+    n = max(0, min(n, shape[0] - start))
+    per = int(np.prod(shape[1:]))
+    with open(Path(folder) / FILES["patches"], "rb") as f:
+        np.lib.format.read_magic(f)
+        np.lib.format.read_array_header_1_0(f)
+        f.seek(f.tell() + start * per)
+        data = f.read(n * per)
+    return np.frombuffer(data, np.uint8).reshape(n, *shape[1:])
 
 
 def _check_target(out: Path, force: bool) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 from .. import __version__
 from ..datasets import DatasetWriter, merge
 from ..datasets.info import SourceInfo
+from ..datasets.stats import per_terrain_counts
 from ..errors import WorkbenchError
 from ..ros.reader import open_recording
 from . import labels as labelling
@@ -41,7 +42,7 @@ class Labels:
 class ShardReport:
     path: str
     n_samples: int
-    per_terrain: dict[str, int]
+    per_terrain: dict[str | None, int]  # None: unlabeled
     dropped: dict[str, int]
     warnings: list[str]
     seconds: float  # log duration
@@ -106,10 +107,7 @@ def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: 
         writer.add_source(SourceInfo(path=str(path), size_bytes=_size(path), sha256=sha256(path), format=rec.format,
                                      duration_s=duration, n_samples=n, dropped=dict(sorted(dropped.items())),
                                      warnings=notes))
-    per = {}
-    for t in terrain:
-        per[str(t)] = per.get(str(t), 0) + 1
-    return ShardReport(str(path), n, per, dict(sorted(dropped.items())), notes, duration)
+    return ShardReport(str(path), n, per_terrain_counts(terrain), dict(sorted(dropped.items())), notes, duration)
 
 
 def _size(path: Path) -> int:

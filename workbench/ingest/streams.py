@@ -39,7 +39,7 @@ class Streams:
     joints: Series  # 12 positions then 12 velocities, canonical order
     feet: Series | None  # penetration mean per foot (4), contact fraction, slip speed
     odom: Series  # x, y, z, yaw (unwrapped)
-    camera_t: np.ndarray  # capture time per camera message, in log order (ns)
+    camera_t: np.ndarray  # capture time of every camera frame, sorted (ns)
     camera_log_order: np.ndarray  # index into log order of each time-sorted camera frame
     camera_frame: str
     camera_info: CameraInfo
@@ -53,8 +53,15 @@ class Streams:
 
 
 class _Collector:
+    """Appends (stamp, values) and packs them into arrays every few thousand: Python tuples of floats
+    would cost ten times the memory of the arrays over a long log."""
+
+    BLOCK = 4096
+
     def __init__(self, name: str):
         self.name, self.t, self.v, self.log_fallback = name, [], [], 0
+        self._t_blocks: list[np.ndarray] = []
+        self._v_blocks: list[np.ndarray] = []
 
     def add(self, header, log_ns: int, values) -> None:
         if header is None:  # a type without a header (FootStateArray): the log time is all there is
@@ -65,15 +72,34 @@ class _Collector:
                 t, self.log_fallback = log_ns, self.log_fallback + 1
         self.t.append(t)
         self.v.append(values)
+        if len(self.t) >= self.BLOCK:
+            self._pack()
 
-    def series(self, notes: list[str], width: int) -> Series:
-        t = np.asarray(self.t, np.int64)
-        v = np.asarray(self.v, np.float64).reshape(len(t), width)
+    def _pack(self) -> None:
+        if self.t:
+            self._t_blocks.append(np.asarray(self.t, np.int64))
+            self._v_blocks.append(np.asarray(self.v, np.float64).reshape(len(self.t), -1))
+            self.t, self.v = [], []
+
+    def __len__(self) -> int:
+        return len(self.t) + sum(len(b) for b in self._t_blocks)
+
+    def series(self, notes: list[str], width: int, dedupe: bool = True) -> Series:
+        """Sorted by stamp; `dedupe=False` keeps the log order and every message, noting what is wrong."""
+        self._pack()
+        t = np.concatenate(self._t_blocks) if self._t_blocks else np.zeros(0, np.int64)
+        v = np.concatenate(self._v_blocks) if self._v_blocks else np.zeros((0, width))
+        v = v.reshape(len(t), width)
         if self.log_fallback:
             notes.append(f"{self.name}: {self.log_fallback} messages without header stamps; used their log times")
         order = np.argsort(t, kind="stable")
         if np.any(np.diff(order) < 0):
             notes.append(f"{self.name}: {int(np.sum(np.diff(t) < 0))} messages out of order; sorted by stamp")
+        if not dedupe:
+            dup = int(np.sum(np.diff(np.sort(t)) == 0))
+            if dup:
+                notes.append(f"{self.name}: {dup} duplicate stamps")
+            return Series(t, v)
         t, v = t[order], v[order]
         keep = np.concatenate([[True], np.diff(t) > 0]) if len(t) else np.zeros(0, bool)
         if not keep.all():
@@ -91,7 +117,8 @@ def _joint_index(names) -> np.ndarray:
 
 def read_streams(rec: Recording, roles: Roles) -> Streams:
     imu, joints, feet, odom = (_Collector(n) for n in (roles.imu, roles.joints, roles.feet or "feet", roles.odometry))
-    camera_t, camera_frame, info = [], None, None
+    camera = _Collector(roles.camera)
+    camera_frame, info = None, None
     static: dict[str, tuple[str, np.ndarray]] = {}
     body = odom_frame = None
     feet_missing = None if roles.feet else "no spot_msgs/FootStateArray topic"
@@ -128,8 +155,7 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
             body, odom_frame = body or msg.child_frame_id, odom_frame or msg.header.frame_id
             odom.add(msg.header, m.log_time_ns, (p.x, p.y, p.z, yaw_of(quat_to_matrix(q.x, q.y, q.z, q.w))))
         elif m.topic == roles.camera:
-            t = stamp_ns(msg.header)
-            camera_t.append(t if t else m.log_time_ns)
+            camera.add(msg.header, m.log_time_ns, (0.0,))
             camera_frame = camera_frame or msg.header.frame_id
         elif m.topic == roles.camera_info:
             if info is None:
@@ -149,7 +175,7 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
         raise WorkbenchError(f"{roles.camera_info} carries no usable intrinsics", rec.path)
     series = {
         "imu": imu.series(notes, 3), "joints": joints.series(notes, 24), "odom": odom.series(notes, 4),
-        "feet": feet.series(notes, 6) if feet.t else None,
+        "feet": feet.series(notes, 6) if len(feet) else None,
     }
     for name, s in series.items():
         if s is not None and len(s.t) < 2:
@@ -168,7 +194,8 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
     if np.isnan(j.v[:, 12:]).any():  # drivers that publish no velocities: differentiate positions
         j.v[:, 12:] = np.gradient(j.v[:, :12], j.t / 1e9, axis=0)
     series["odom"].v[:, 3] = np.unwrap(series["odom"].v[:, 3])
-    cam_t = np.asarray(camera_t, np.int64)
+    # Frames keep their log-order index (the second pass finds them by it), so they are sorted, not deduplicated.
+    cam_t = camera.series(notes, 1, dedupe=False).t
     order = np.argsort(cam_t, kind="stable")
     return Streams(series["imu"], j, series["feet"], series["odom"], cam_t[order], order, camera_frame or info.frame_id,
                    info, body or "body", odom_frame or "odom", static, int(rec.start_ns), int(rec.end_ns),
