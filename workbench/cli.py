@@ -168,11 +168,37 @@ def cmd_ingest(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
+    if (Path(args.path) / "model.json").is_file():
+        from .models import load as load_model
+        from .models.describe import describe_model, format_model
+
+        d = describe_model(load_model(args.path), args.path)
+        print(json.dumps(d, indent=2, default=str) if args.json else format_model(d))
+        return 0
     from .datasets import load
     from .datasets.info import describe, format_describe
 
     d = describe(load(args.path))
     print(json.dumps(d, indent=2, default=str) if args.json else format_describe(d))
+    return 0
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from .models.preferences import read_preferences
+    from .models.train_cli import train_from_datasets
+
+    prefs = read_preferences(args.preferences)
+    out = Path(args.out)
+    _check_out(out, args.force)
+    if args.epochs is not None and args.epochs < 1:
+        raise WorkbenchError(f"--epochs must be at least 1, not {args.epochs}")
+    log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    model = train_from_datasets(args.datasets, prefs, args.preferences, seed=args.seed, epochs=args.epochs, log=log)
+    model.save(out, force=args.force)
+    if not args.quiet:
+        print(f"wrote {out}")
+        for k, v in model.meta["metrics"].items():
+            print(f"  {k:<18} {v:.4f}" if isinstance(v, float) else f"  {k:<18} {v}")
     return 0
 
 
@@ -221,11 +247,23 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     g.set_defaults(func=cmd_ingest)
 
-    n = sub.add_parser("info", help="describe a dataset (or, later, a model)",
-                       description="Describe a dataset: samples per terrain, feature groups, sources.")
-    n.add_argument("path", help="a dataset folder")
+    n = sub.add_parser("info", help="describe a dataset or a model",
+                       description="Describe a dataset (samples per terrain, feature groups, sources) or a model "
+                                   "(ranking, networks, metrics, clusters, provenance).")
+    n.add_argument("path", help="a dataset or model folder")
     n.add_argument("--json", action="store_true", help="print JSON")
     n.set_defaults(func=cmd_info)
+
+    t = sub.add_parser("train", help="train PATERN⁻ from labeled datasets and an operator's ranking",
+                       description="Train f_vis, f_pro (triplet loss), u_vis (margin ranking) and u_pro (MSE to u_vis).")
+    t.add_argument("datasets", nargs="+", metavar="DATASET", help="labeled dataset folders (from ingest)")
+    t.add_argument("--preferences", required=True, help='TOML: order = ["concrete", "grass", "marble_rocks"]')
+    t.add_argument("--out", required=True, help="model folder to create")
+    t.add_argument("--epochs", type=int, help="at most this many epochs per network (default 40)")
+    t.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    t.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    t.add_argument("--quiet", action="store_true", help="no per-epoch progress")
+    t.set_defaults(func=cmd_train)
     return p
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import cv2
@@ -83,10 +84,13 @@ def test_standard_readers_accept_recordings(make_recording):
             assert decoded[0].states[0].terrain.ground_mu_est > 0
 
 
-@pytest.mark.skipif(shutil.which("rerun") is None, reason="rerun CLI not installed")
+RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
+
+
+@pytest.mark.skipif(RERUN is None, reason="rerun CLI not installed")
 def test_rerun_imports_ros2_mcap(make_recording, tmp_path):
     out = tmp_path / "x.rrd"
-    res = subprocess.run(["rerun", "mcap", "convert", str(make_recording("grass", duration=2.0)), "-o", str(out)],
+    res = subprocess.run([RERUN, "mcap", "convert", str(make_recording("grass", duration=2.0)), "-o", str(out)],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
     assert out.stat().st_size > 10_000

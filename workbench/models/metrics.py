@@ -1,0 +1,70 @@
+"""Validation metrics: triplet accuracy, k-NN terrain accuracy, ranking accuracy, utility agreement."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def triplet_accuracy(anchor: np.ndarray, positive: np.ndarray, negative: np.ndarray) -> float:
+    """Fraction of triplets whose positive is nearer the anchor than the negative."""
+    if len(anchor) == 0:
+        return float("nan")
+    dp = np.linalg.norm(anchor - positive, axis=1)
+    dn = np.linalg.norm(anchor - negative, axis=1)
+    return float(np.mean(dp < dn))
+
+
+def knn_accuracy(train: np.ndarray, train_labels: np.ndarray, query: np.ndarray, query_labels: np.ndarray,
+                 k: int = 5) -> float:
+    """Fraction of queries whose k nearest training embeddings vote for their terrain (ties: the nearest)."""
+    if len(query) == 0:
+        return float("nan")
+    d = ((query[:, None, :] - train[None, :, :]) ** 2).sum(-1)
+    nn = np.argsort(d, axis=1, kind="stable")[:, :k]
+    correct = 0
+    for i, row in enumerate(nn):
+        votes: dict[str, int] = {}
+        for j in row:
+            votes[train_labels[j]] = votes.get(train_labels[j], 0) + 1
+        best = max(votes.values())
+        winner = next(train_labels[j] for j in row if votes[train_labels[j]] == best)
+        correct += winner == query_labels[i]
+    return correct / len(query)
+
+
+def ranking_accuracy(utility: np.ndarray, ranks: np.ndarray, max_pairs: int = 200_000,
+                     rng: np.random.Generator | None = None) -> float:
+    """Fraction of pairs of differently ranked samples that the utility orders as the ranks do (rank 0 best)."""
+    n = len(utility)
+    if n < 2:
+        return float("nan")
+    i, j = np.triu_indices(n, 1)
+    if len(i) > max_pairs:
+        pick = (rng or np.random.default_rng(0)).choice(len(i), max_pairs, replace=False)
+        i, j = i[pick], j[pick]
+    differ = ranks[i] != ranks[j]
+    i, j = i[differ], j[differ]
+    if len(i) == 0:
+        return float("nan")
+    better_i = ranks[i] < ranks[j]
+    return float(np.mean(np.where(better_i, utility[i] > utility[j], utility[j] > utility[i])))
+
+
+def agreement(u_vis: np.ndarray, u_pro: np.ndarray) -> tuple[float, float]:
+    """(mean squared difference, Pearson correlation) of paired utilities."""
+    if len(u_vis) < 2:
+        return float("nan"), float("nan")
+    mse = float(np.mean((u_vis - u_pro) ** 2))
+    corr = float(np.corrcoef(u_vis, u_pro)[0, 1]) if u_vis.std() > 0 and u_pro.std() > 0 else float("nan")
+    return mse, corr
+
+
+def clusters(embeddings: np.ndarray, labels: np.ndarray) -> dict[str, dict]:
+    """Per terrain: centroid, spread (RMS distance to the centroid) and count."""
+    out = {}
+    for t in sorted(set(labels)):
+        e = embeddings[labels == t]
+        c = e.mean(0)
+        out[str(t)] = {"centroid": c.tolist(), "spread": float(np.sqrt(((e - c) ** 2).sum(1).mean())),
+                       "count": int(len(e))}
+    return out

@@ -1,0 +1,70 @@
+"""The four networks of the paper: f_vis, f_pro (triplet-trained encoders) and u_vis, u_pro (utilities)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+
+@dataclass(frozen=True)
+class Architecture:
+    embed_dim: int = 8  # φ_vis and φ_pro size (the paper)
+    vis_channels: tuple[int, int, int] = (32, 64, 128)  # 3 conv layers of 5x5 kernels: ~260k parameters
+    pro_hidden: int = 16  # f_pro: n_features -> 16 -> 16 -> 8, ~4k parameters for ~210 features
+    utility_hidden: int = 16  # u: 8 -> 16 -> 1
+    normalize_embeddings: bool = True  # embeddings on the unit sphere, so the triplet margin (and μ) has a scale
+
+
+class VisualEncoder(nn.Module):
+    """64x64 RGB patch (uint8 or [0,1] float, NCHW) -> φ_vis."""
+
+    def __init__(self, arch: Architecture):
+        super().__init__()
+        c1, c2, c3 = arch.vis_channels
+        self.convs = nn.ModuleList([nn.Conv2d(3, c1, 5, stride=2, padding=2), nn.Conv2d(c1, c2, 5, stride=2, padding=2),
+                                    nn.Conv2d(c2, c3, 5, stride=2, padding=2)])
+        self.head = nn.Linear(c3, arch.embed_dim)
+        self.normalize = arch.normalize_embeddings
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.dtype == torch.uint8:
+            x = x.float() / 255.0
+        x = x - 0.5
+        for conv in self.convs:
+            x = F.relu(conv(x))
+        z = self.head(x.mean(dim=(2, 3)))
+        return F.normalize(z, dim=1) if self.normalize else z
+
+
+class ProprioEncoder(nn.Module):
+    """Normalised proprioceptive feature vector -> φ_pro."""
+
+    def __init__(self, n_features: int, arch: Architecture):
+        super().__init__()
+        h = arch.pro_hidden
+        self.net = nn.Sequential(nn.Linear(n_features, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(),
+                                 nn.Linear(h, arch.embed_dim))
+        self.normalize = arch.normalize_embeddings
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        z = self.net(x)
+        return F.normalize(z, dim=1) if self.normalize else z
+
+
+class Utility(nn.Module):
+    """φ -> a non-negative preference utility (higher: more preferred)."""
+
+    def __init__(self, arch: Architecture):
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(arch.embed_dim, arch.utility_hidden), nn.ReLU(),
+                                 nn.Linear(arch.utility_hidden, 1))
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return F.softplus(self.net(z)).squeeze(-1)
+
+
+def n_parameters(module: nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters())

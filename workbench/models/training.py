@@ -1,0 +1,264 @@
+"""Pre-adaptation training (PATERN⁻): triplet-trained encoders, a margin-ranking visual utility, and u_pro
+fitted to the stop-gradient of u_vis on paired samples; 75/25 split by contiguous stretches, early stopping."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+import numpy as np
+import torch
+from torch import nn
+
+from .. import __version__
+from . import metrics as M
+from .model import PaternModel
+from .networks import Architecture
+from .preferences import Preferences
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    seed: int = 0  # every random choice derives from it
+    epochs: int = 40  # at most this many epochs per encoder (early stopping usually ends sooner; the paper's 40)
+    utility_epochs: int = 150  # at most this many for each utility: small nets on few samples, cheap epochs
+    patience: int = 6  # epochs without validation improvement before stopping
+    margin: float = 1.0  # triplet margin (the paper); also the extrapolation threshold μ
+    rank_margin: float = 1.0  # margin of the ranking loss for u_vis
+    lr_vis: float = 2e-3  # AdamW learning rate of f_vis (the original code)
+    lr_pro: float = 1e-3  # of f_pro (the original code)
+    lr_utility: float = 1e-3  # of u_vis and u_pro (the original code)
+    weight_decay: float = 1e-2  # AdamW's default
+    batch_vis: int = 64  # triplets per f_vis batch (the original code)
+    batch_pro: int = 32  # triplets per f_pro batch (the original code)
+    batch_utility: int = 32  # pairs per utility batch
+    val_fraction: float = 0.25  # the end of each contiguous stretch is validation (the paper's 75/25)
+    guard_s: float = 2.0  # train samples this close before a validation stretch are dropped: windows overlap
+    knn_k: int = 5  # neighbours for the k-NN terrain accuracy
+    threads: int = 2  # torch CPU threads; fixed so that the same seed gives the same weights
+
+
+@dataclass
+class TrainingData:
+    patches: np.ndarray  # (N, V, 64, 64, 3) uint8
+    views: np.ndarray  # (N, V) bool
+    features: np.ndarray  # (N, F) float32, raw
+    labels: np.ndarray  # (N,) terrain names (str)
+    source: np.ndarray  # (N,) int: contiguous stretches never cross sources
+    time_s: np.ndarray  # (N,)
+
+
+def split(data: TrainingData, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Train / validation indices: the last `val_fraction` of every contiguous same-terrain stretch of each
+    source is validation, and train samples within `guard_s` before it are left out."""
+    train, val = [], []
+    for s in np.unique(data.source):
+        idx = np.flatnonzero(data.source == s)
+        idx = idx[np.argsort(data.time_s[idx], kind="stable")]
+        labels = data.labels[idx]
+        starts = np.flatnonzero(np.concatenate([[True], labels[1:] != labels[:-1]]))
+        for a, b in zip(starts, np.append(starts[1:], len(idx))):
+            run = idx[a:b]
+            n_val = int(round(len(run) * cfg.val_fraction))
+            if len(run) < 4 or n_val == 0:
+                train.extend(run)
+                continue
+            t_cut = data.time_s[run[-n_val]]
+            val.extend(run[-n_val:])
+            train.extend(run[:-n_val][data.time_s[run[:-n_val]] < t_cut - cfg.guard_s])
+    return np.array(sorted(train), int), np.array(sorted(val), int)
+
+
+def _pick_view(views: np.ndarray, idx: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A random valid view per sample: the views are the natural augmentation of f_vis."""
+    v = views[idx]
+    r = rng.random(v.shape) * v
+    return np.argmax(r, axis=1)
+
+
+def _triplets(labels: np.ndarray, idx: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+    """(anchor, positive, negative) sample indices from `idx`: positive of the anchor's terrain, negative not."""
+    lab = labels[idx]
+    by = {t: idx[lab == t] for t in np.unique(lab)}
+    anchors = rng.permutation(idx)
+    pos = np.array([rng.choice(by[labels[a]]) for a in anchors])
+    others = {t: idx[lab != t] for t in by}
+    neg = np.array([rng.choice(others[labels[a]]) for a in anchors])
+    return anchors, pos, neg
+
+
+def _fit(module: nn.Module, loss_fn: Callable[[np.ndarray], torch.Tensor], val_fn: Callable[[], float],
+         batches: Callable[[int], list[np.ndarray]], lr: float, cfg: TrainConfig, name: str,
+         log: Callable[[str], None] | None, epochs: int | None = None) -> dict:
+    """AdamW over `batches(epoch)` with early stopping on `val_fn` (lower is better); keeps the best weights."""
+    opt = torch.optim.AdamW(module.parameters(), lr=lr, weight_decay=cfg.weight_decay)
+    best, best_state, stale, history = float("inf"), copy.deepcopy(module.state_dict()), 0, []
+    for epoch in range(epochs or cfg.epochs):
+        module.train()
+        total, n = 0.0, 0
+        for batch in batches(epoch):
+            opt.zero_grad()
+            loss = loss_fn(batch)
+            loss.backward()
+            opt.step()
+            total, n = total + float(loss.detach()) * len(batch), n + len(batch)
+        module.eval()
+        with torch.no_grad():
+            val = val_fn()
+        history.append({"epoch": epoch + 1, "train_loss": total / max(n, 1), "val_loss": val, "samples": n})
+        if log:
+            log(f"{name} epoch {epoch + 1:3d}  train loss {total / max(n, 1):.4f}  val loss {val:.4f}")
+        if val < best - 1e-6:
+            best, best_state, stale = val, copy.deepcopy(module.state_dict()), 0
+        else:
+            stale += 1
+            if stale >= cfg.patience:
+                break
+    module.load_state_dict(best_state)
+    module.eval()
+    return {"epochs": len(history), "best_val_loss": best, "history": history}
+
+
+def _batches(items: np.ndarray, size: int, rng: np.random.Generator) -> list[np.ndarray]:
+    order = rng.permutation(len(items))
+    return [items[order[i:i + size]] for i in range(0, len(items), size)]
+
+
+def _images(data: TrainingData, idx: np.ndarray, views: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(np.ascontiguousarray(data.patches[idx, views])).permute(0, 3, 1, 2)
+
+
+def train_visual(model: PaternModel, data: TrainingData, tr: np.ndarray, va: np.ndarray, cfg: TrainConfig,
+                 rng: np.random.Generator, log=None) -> dict:
+    loss = nn.TripletMarginLoss(margin=cfg.margin, swap=True)
+    va_trip = _triplets(data.labels, va, np.random.default_rng(cfg.seed + 1))
+    va_views = [np.zeros(len(t), int) for t in va_trip]  # the nearest view, fixed: a steady yardstick
+
+    def step(batch: np.ndarray) -> torch.Tensor:
+        a, p, n = batch.T
+        embs = [model.f_vis(_images(data, x, _pick_view(data.views, x, rng))) for x in (a, p, n)]
+        return loss(*embs)
+
+    def val() -> float:
+        embs = [model.f_vis(_images(data, x, v)) for x, v in zip(va_trip, va_views)]
+        return float(loss(*embs))
+
+    return _fit(model.f_vis, step, val, lambda e: _batches(np.stack(_triplets(data.labels, tr, rng), 1),
+                cfg.batch_vis, rng), cfg.lr_vis, cfg, "f_vis", log)
+
+
+def train_proprio(model: PaternModel, data: TrainingData, x: np.ndarray, tr: np.ndarray, va: np.ndarray,
+                  cfg: TrainConfig, rng: np.random.Generator, log=None) -> dict:
+    loss = nn.TripletMarginLoss(margin=cfg.margin, swap=True)
+    xt = torch.from_numpy(x)
+    va_trip = [torch.from_numpy(t) for t in _triplets(data.labels, va, np.random.default_rng(cfg.seed + 2))]
+    step = lambda b: loss(*(model.f_pro(xt[torch.from_numpy(c)]) for c in b.T))  # noqa: E731
+    val = lambda: float(loss(*(model.f_pro(xt[t]) for t in va_trip)))  # noqa: E731
+    return _fit(model.f_pro, step, val, lambda e: _batches(np.stack(_triplets(data.labels, tr, rng), 1),
+                cfg.batch_pro, rng), cfg.lr_pro, cfg, "f_pro", log)
+
+
+def _rank_pairs(ranks: np.ndarray, n_pairs: int, rng: np.random.Generator) -> np.ndarray:
+    i = rng.integers(0, len(ranks), n_pairs)
+    j = rng.integers(0, len(ranks), n_pairs)
+    return np.stack([i, j], 1)[i != j]
+
+
+def train_utility_vis(model: PaternModel, phi_tr: np.ndarray, r_tr: np.ndarray, phi_va: np.ndarray,
+                      r_va: np.ndarray, cfg: TrainConfig, rng: np.random.Generator, log=None) -> dict:
+    """Zucker et al.'s margin ranking: u(better) ≥ u(worse) + margin; equal ranks pulled together."""
+    zt, zv = torch.from_numpy(phi_tr), torch.from_numpy(phi_va)
+    rt, rv = torch.from_numpy(r_tr), torch.from_numpy(r_va)
+    va_pairs = torch.from_numpy(_rank_pairs(r_va, 4 * len(r_va), np.random.default_rng(cfg.seed + 3)))
+
+    def pair_loss(z, r, pairs) -> torch.Tensor:
+        u = model.u_vis(z)
+        i, j = pairs[:, 0], pairs[:, 1]
+        sign = torch.sign(r[j] - r[i]).float()  # +1 where i is preferred (lower rank)
+        diff = u[i] - u[j]
+        ranked = torch.relu(cfg.rank_margin - sign * diff)
+        equal = diff**2
+        return torch.where(sign != 0, ranked, equal).mean()
+
+    step = lambda b: pair_loss(zt, rt, torch.from_numpy(b))  # noqa: E731
+    val = lambda: float(pair_loss(zv, rv, va_pairs))  # noqa: E731
+    n_pairs = 8 * len(r_tr)
+    return _fit(model.u_vis, step, val, lambda e: _batches(_rank_pairs(r_tr, n_pairs, rng), cfg.batch_utility * 8, rng),
+                cfg.lr_utility, cfg, "u_vis", log, cfg.utility_epochs)
+
+
+def train_utility_pro(model: PaternModel, phi_pro: np.ndarray, target: np.ndarray, tr: np.ndarray, va: np.ndarray,
+                      cfg: TrainConfig, rng: np.random.Generator, log=None) -> dict:
+    """u_pro ← MSE to sg(u_vis) on paired samples: the target is computed once, without gradients."""
+    z, y = torch.from_numpy(phi_pro), torch.from_numpy(target.astype(np.float32))
+    step = lambda b: ((model.u_pro(z[torch.from_numpy(b)]) - y[torch.from_numpy(b)]) ** 2).mean()  # noqa: E731
+    val = lambda: float(((model.u_pro(z[torch.from_numpy(va)]) - y[torch.from_numpy(va)]) ** 2).mean())  # noqa: E731
+    return _fit(model.u_pro, step, val, lambda e: _batches(tr, cfg.batch_utility, rng), cfg.lr_utility, cfg,
+                "u_pro", log, cfg.utility_epochs)
+
+
+def sample_utility_vis(model: PaternModel, data: TrainingData, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(φ_vis of each sample's nearest view, u_vis averaged over its valid views)."""
+    v = data.views[idx]
+    flat = data.patches[idx].reshape(-1, *data.patches.shape[2:])
+    phi = model.embed_patches(flat).reshape(len(idx), v.shape[1], -1)
+    u = model.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(len(idx), -1)
+    return phi[:, 0], (u * v).sum(1) / np.maximum(v.sum(1), 1)
+
+
+def train(data: TrainingData, prefs: Preferences, feature_names: list[str], cfg: TrainConfig,
+          provenance: dict, log: Callable[[str], None] | None = None, arch: Architecture | None = None) -> PaternModel:
+    """PATERN⁻ from labeled data and the operator's ranking."""
+    torch.manual_seed(cfg.seed)
+    torch.set_num_threads(cfg.threads)
+    torch.use_deterministic_algorithms(True)
+    rng = np.random.default_rng(cfg.seed)
+    tr, va = split(data, cfg)
+    arch = arch or Architecture()
+    mean = data.features[tr].mean(0)
+    std = data.features[tr].std(0)
+    std = np.where(std > 1e-8, std, 1.0)  # a constant feature carries no information; keep it finite
+    model = PaternModel(arch, data.features.shape[1], {
+        "preferences": prefs.to_json(), "feature_names": list(feature_names),
+        "normalization": {"mean": mean.tolist(), "std": std.tolist()}})
+    x = model.normalize(data.features)
+    rank = prefs.rank
+    ranks = np.array([rank[t] for t in data.labels])
+    history = {"f_vis": train_visual(model, data, tr, va, cfg, rng, log),
+               "f_pro": train_proprio(model, data, x, tr, va, cfg, rng, log)}
+    phi_all, _ = sample_utility_vis(model, data, np.arange(len(data.labels)))
+    tv = np.flatnonzero(data.views[tr].ravel())
+    phi_tr = model.embed_patches(data.patches[tr].reshape(-1, *data.patches.shape[2:])[tv])
+    r_tr = np.repeat(ranks[tr], data.views.shape[1])[tv]
+    history["u_vis"] = train_utility_vis(model, phi_tr, r_tr, phi_all[va], ranks[va], cfg, rng, log)
+    _, u_target = sample_utility_vis(model, data, np.arange(len(data.labels)))
+    phi_pro = model.embed_features(data.features)
+    history["u_pro"] = train_utility_pro(model, phi_pro, u_target, tr, va, cfg, rng, log)
+    model.meta.update(evaluate(model, data, tr, va, ranks, cfg, phi_all, phi_pro, u_target))
+    model.meta.update(provenance, training={"config": asdict(cfg), "history": history, "n_train": int(len(tr)),
+                                            "n_val": int(len(va))},
+                      versions={"workbench": __version__, "torch": torch.__version__, "numpy": np.__version__})
+    return model
+
+
+def evaluate(model: PaternModel, data: TrainingData, tr: np.ndarray, va: np.ndarray, ranks: np.ndarray,
+             cfg: TrainConfig, phi_vis: np.ndarray, phi_pro: np.ndarray, u_vis: np.ndarray) -> dict:
+    """Validation metrics and the known terrain clusters in both latent spaces."""
+    rng = np.random.default_rng(cfg.seed + 4)
+    labels = data.labels
+    trip = _triplets(labels, va, rng)
+    u_pro = model.utility_pro(phi_pro)
+    mse, corr = M.agreement(u_vis[va], u_pro[va])
+    metrics = {
+        "triplet_acc_vis": M.triplet_accuracy(*(phi_vis[t] for t in trip)),
+        "triplet_acc_pro": M.triplet_accuracy(*(phi_pro[t] for t in trip)),
+        "knn_acc_vis": M.knn_accuracy(phi_vis[tr], labels[tr], phi_vis[va], labels[va], cfg.knn_k),
+        "knn_acc_pro": M.knn_accuracy(phi_pro[tr], labels[tr], phi_pro[va], labels[va], cfg.knn_k),
+        "rank_acc_vis": M.ranking_accuracy(u_vis[va], ranks[va]),
+        "rank_acc_pro": M.ranking_accuracy(u_pro[va], ranks[va]),
+        "u_agreement_mse": mse, "u_agreement_corr": corr,
+        "n_val": int(len(va)),
+    }
+    return {"metrics": metrics, "clusters": {"pro": M.clusters(phi_pro[tr], labels[tr]),
+                                             "vis": M.clusters(phi_vis[tr], labels[tr])}}
