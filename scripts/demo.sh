@@ -22,6 +22,12 @@ $WB ingest recordings/pebble_pavement_day.mcap recordings/bush_day.mcap recordin
 $WB info "$OUT/novel"
 
 echo
+echo "== train PATERN⁻ on the known terrains (ranking: examples/preferences.toml)"
+$WB train "$OUT/concrete" "$OUT/grass" "$OUT/marble_rocks" --preferences examples/preferences.toml \
+  --out "$OUT/patern-" --force --quiet
+$WB info "$OUT/patern-"
+
+echo
 echo "== a fresh recording of evaluation world 2 (pebble-pavement path beside grass), at night"
 $WB simulate env2 --lighting night --duration 10 --seed 7 --out "$OUT/env2_night.mcap" --force
 $WB inspect "$OUT/env2_night.mcap"

@@ -15,7 +15,10 @@ class Architecture:
     vis_channels: tuple[int, int, int] = (32, 64, 128)  # 3 conv layers of 5x5 kernels: ~260k parameters
     pro_hidden: int = 16  # f_pro: n_features -> 16 -> 16 -> 8, ~4k parameters for ~210 features
     utility_hidden: int = 16  # u: 8 -> 16 -> 1
-    normalize_embeddings: bool = True  # embeddings on the unit sphere, so the triplet margin (and μ) has a scale
+    # Embeddings on the unit sphere (as the original code): the triplet margin, and so μ, then has a fixed scale,
+    # and held-out windows of a known terrain stay in its cluster (free φ_pro drifted: k-NN fell to ~80 %).
+    normalize_vis: bool = True
+    normalize_pro: bool = True
 
 
 class VisualEncoder(nn.Module):
@@ -27,7 +30,7 @@ class VisualEncoder(nn.Module):
         self.convs = nn.ModuleList([nn.Conv2d(3, c1, 5, stride=2, padding=2), nn.Conv2d(c1, c2, 5, stride=2, padding=2),
                                     nn.Conv2d(c2, c3, 5, stride=2, padding=2)])
         self.head = nn.Linear(c3, arch.embed_dim)
-        self.normalize = arch.normalize_embeddings
+        self.normalize = arch.normalize_vis
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.dtype == torch.uint8:
@@ -47,7 +50,7 @@ class ProprioEncoder(nn.Module):
         h = arch.pro_hidden
         self.net = nn.Sequential(nn.Linear(n_features, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(),
                                  nn.Linear(h, arch.embed_dim))
-        self.normalize = arch.normalize_embeddings
+        self.normalize = arch.normalize_pro
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         z = self.net(x)

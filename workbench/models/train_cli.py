@@ -53,6 +53,7 @@ def labeled_data(paths: list[str], prefs: Preferences, prefs_path: object) -> tu
         "feature_groups": dict(ds.info.features.groups),
         "patch": ds.info.patch.to_dict(),
         "stage": "patern-",
+        "ingest_config": ds.info.config,  # so that recordings given later (adapt) are ingested the same way
         "n_unlabeled_skipped": int((~labeled).sum()),
     }
     return data, list(ds.feature_names), provenance

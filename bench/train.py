@@ -1,0 +1,58 @@
+"""Benchmark training PATERN⁻ on the sample logs: wall time, peak memory, per-epoch throughput per network.
+
+Run: python bench/train.py          (target: <= 2 minutes on this 2-core machine)
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import tempfile
+import time
+from pathlib import Path
+
+from workbench.cli import main as cli
+from workbench.models.preferences import parse
+from workbench.models.train_cli import train_from_datasets
+
+ROOT = Path(__file__).resolve().parents[1]
+KNOWN = {"concrete": "concrete_day.mcap", "grass": "grass_day.bag", "marble_rocks": "marble_rocks_day.mcap"}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = []
+        for terrain, rec in KNOWN.items():
+            out = Path(tmp) / terrain
+            cli(["ingest", str(ROOT / "recordings" / rec), "--terrain", terrain, "--out", str(out), "--quiet"])
+            paths.append(str(out))
+        stamps: list[tuple[str, float]] = []
+        log = lambda msg: stamps.append((msg.split()[0], time.perf_counter()))  # noqa: E731
+        t0 = time.perf_counter()
+        model = train_from_datasets(paths, parse(["concrete", "grass", "marble_rocks"]), "bench", seed=args.seed,
+                                    log=log)
+        wall = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    hist = model.meta["training"]["history"]
+    print(f"train PATERN⁻ on the sample logs: {wall:.1f} s wall, peak RSS {peak:.0f} MiB "
+          f"({model.meta['training']['n_train']} train / {model.meta['training']['n_val']} validation samples)")
+    print(f"{'network':<8} {'epochs':>6} {'s/epoch':>8} {'samples/s':>10}  unit")
+    units = {"f_vis": "triplets (3 patches each)", "f_pro": "triplets", "u_vis": "pairs", "u_pro": "samples"}
+    prev = t0
+    for name in ("f_vis", "f_pro", "u_vis", "u_pro"):
+        times = [t for n, t in stamps if n == name]
+        spans = [b - a for a, b in zip([prev] + times[:-1], times)]
+        prev = times[-1]
+        per_epoch = sorted(spans)[len(spans) // 2]  # median: the first epoch of f_vis also pays for warm-up
+        n = hist[name]["history"][0]["samples"]
+        print(f"{name:<8} {len(times):6d} {per_epoch:8.3f} {n / per_epoch:10.0f}  {units[name]}")
+    m = model.meta["metrics"]
+    print("validation: " + ", ".join(f"{k} {m[k]:.3f}" for k in ("knn_acc_vis", "knn_acc_pro", "rank_acc_vis",
+                                                                  "u_agreement_mse")))
+
+
+if __name__ == "__main__":
+    main()
