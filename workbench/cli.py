@@ -18,7 +18,9 @@ def _progress(quiet: bool, total: float, unit: str, desc: str):
         return None
     from tqdm import tqdm
 
+    # In a log file (not a terminal) every redraw is a line of its own: redraw rarely there.
     return tqdm(total=total, unit=unit, desc=desc, dynamic_ncols=True, leave=False,
+                mininterval=0.2 if sys.stderr.isatty() else 5.0,
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} {unit} [{elapsed}<{remaining}, {rate_fmt}]")
 
 

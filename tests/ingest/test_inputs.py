@@ -327,3 +327,30 @@ def test_label_ranges_label_the_samples_inside_only(src, work):
     assert got == want
     assert {"grass", "mud", None} <= set(got), (t, got)
     assert ds.terrains == ["grass", "mud"]
+
+
+# ------------------------------------------------------------------------------------------ calibration, gaps
+
+
+def test_missing_tf_static_falls_back_to_the_configured_mount_with_a_warning(src, src_ds, work):
+    rec = derived(work, src, lt.drop_topic(lt.TF_STATIC))
+    ds = load(ingest(rec, work / "ds-no-tf-static"))
+    warnings = ds.info.sources[0].warnings
+    assert any("configured camera mount" in w for w in warnings), warnings
+    # The configured default is the simulator's mount, so the geometry (and the patches) barely change.
+    assert abs(len(ds) - len(src_ds)) <= 1
+    n = min(len(ds), len(src_ds))
+    diff = np.abs(np.asarray(ds.patches[:n], np.int16) - np.asarray(src_ds.patches[:n], np.int16))
+    assert np.median(diff) <= 2
+
+
+def test_a_gap_in_the_imu_drops_the_windows_it_touches_and_counts_them(src, src_ds, work):
+    rec_t0 = min(t for topic, _, t, _ in lt.iter_messages(src) if topic == lt.IMU)
+    lo, hi = rec_t0 + int(4.0e9), rec_t0 + int(4.6e9)  # 0.6 s without IMU, 4 s in
+    variant = lt.Variant(lambda topic, mt, t, msg: [] if topic == lt.IMU and lo <= t < hi else [(topic, mt, t, msg)])
+    ds = load(ingest(derived(work, src, variant, suffix="-imu-gap.mcap"), work / "ds-imu-gap"))
+    dropped = ds.info.sources[0].dropped
+    assert dropped.get("gap in imu", 0) >= 5, dropped
+    assert len(ds) == len(src_ds) - dropped["gap in imu"]
+    t = ds.samples["time_s"].to_numpy()
+    assert not ((t > 4.0) & (t < 4.6 + 2.0)).any(), "no window overlaps the gap"

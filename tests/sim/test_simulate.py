@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
-from workbench.geometry import PinholeCamera, invert, planar_pose, project_points, quat_to_matrix, transform
+from workbench.geometry import PinholeCamera, planar_pose, project_points, quat_to_matrix, transform
 from workbench.ros.reader import field, open_recording, stamp_ns
 from workbench.ros.topics import SPOT_ROS1 as T
 from workbench.sim.simulate import SimConfig, plan, simulate

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import os
 import shutil
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
@@ -121,8 +120,7 @@ def _config_dict(config: IngestConfig) -> dict:
 
 
 def _shard_job(args) -> ShardReport:
-    path, out, config, labels, label, quiet = args
-    return ingest_recording(path, out, config, labels, label)
+    return ingest_recording(*args)
 
 
 def ingest(paths: list[str | Path], out: str | Path, config: IngestConfig, labels: Labels, jobs: int = 1,
@@ -137,12 +135,12 @@ def ingest(paths: list[str | Path], out: str | Path, config: IngestConfig, label
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.shards-", dir=out.parent))
     try:
         shard_dirs = [tmp / f"shard-{i:05d}" for i in range(len(paths))]
-        tasks = [(p, d, config, labels, str(i), True) for i, (p, d) in enumerate(zip(paths, shard_dirs))]
+        tasks = [(p, d, config, labels, str(i)) for i, (p, d) in enumerate(zip(paths, shard_dirs))]
         reports: list[ShardReport] = []
         if jobs <= 1 or len(paths) == 1:
             for i, task in enumerate(tasks):
                 cb = (lambda stage, f, i=i: progress(stage, (i + f) / len(tasks))) if progress else None
-                reports.append(ingest_recording(*task[:5], progress=cb))
+                reports.append(ingest_recording(*task, progress=cb))
                 if on_shard:
                     on_shard(reports[-1])
         else:

@@ -165,7 +165,7 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
             _tf(t_static, f.body, f.imu, np.eye(4)),
         ]})
         n_cam = len(times["camera"])
-        for done, (log_ns, kind_id, i) in enumerate(events):
+        for log_ns, kind_id, i in events:
             kind = kinds[kind_id]
             t_ns = START_NS + int(round(times[kind][i] * 1e9))
             log_ns = START_NS + int(log_ns)
