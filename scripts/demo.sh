@@ -28,6 +28,11 @@ $WB train "$OUT/concrete" "$OUT/grass" "$OUT/marble_rocks" --preferences example
 $WB info "$OUT/patern-"
 
 echo
+echo "== adapt (PATERN⁺) to the novel logs: which known terrain does each novel one feel like?"
+$WB adapt "$OUT/patern-" --known "$OUT/concrete" "$OUT/grass" "$OUT/marble_rocks" --novel "$OUT/novel" \
+  --out "$OUT/patern+" --report "$OUT/adaptation.json" --force --quiet
+
+echo
 echo "== a fresh recording of evaluation world 2 (pebble-pavement path beside grass), at night"
 $WB simulate env2 --lighting night --duration 10 --seed 7 --out "$OUT/env2_night.mcap" --force
 $WB inspect "$OUT/env2_night.mcap"

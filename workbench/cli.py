@@ -204,6 +204,42 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_adapt(args: argparse.Namespace) -> int:
+    from .adapt.pipeline import AdaptConfig, adapt, format_report
+
+    if not args.out and not args.dry_run:
+        raise WorkbenchError("adapt needs --out MODEL_PLUS (or --dry-run)")
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        _check_out(out, args.force)
+    if args.report:
+        _check_out(Path(args.report), True)
+    log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    cfg = AdaptConfig(mu=args.threshold, seed=args.seed)
+    plus, report = adapt(args.model, args.known, args.novel, cfg, log=log, retrain=not args.dry_run)
+    print(format_report(report))
+    if args.dry_run:
+        print("dry run: decisions only, no model written")
+    elif plus is None:
+        if not report["clusters"]:
+            print("nothing novel: the model already covers these logs; no model written")
+        else:
+            print("no cluster could be extrapolated; no model written")
+        if args.force:
+            from .models import load as load_model
+
+            load_model(args.model).save(out, force=True)
+            print(f"wrote {out} (unchanged, --force)")
+    else:
+        plus.save(out, force=args.force)
+        print(f"wrote {out} (PATERN⁺)")
+    if args.report:
+        tmp = Path(args.report).with_name(f".{Path(args.report).name}.partial")
+        tmp.write_text(json.dumps(report, indent=1, default=str, allow_nan=False) + "\n")
+        tmp.replace(args.report)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="workbench",
@@ -266,6 +302,22 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     t.add_argument("--quiet", action="store_true", help="no per-epoch progress")
     t.set_defaults(func=cmd_train)
+
+    a = sub.add_parser("adapt", help="PATERN⁺: detect novel terrain, extrapolate its preference, retrain",
+                       description="Find visually novel samples in new data, cluster how they feel, give each cluster "
+                                   "the preference of the known terrain it feels like (or report no_match), retrain.")
+    a.add_argument("model", help="a PATERN⁻ model folder (from train)")
+    a.add_argument("--known", nargs="+", required=True, metavar="DATASET", help="the labeled datasets it knows")
+    a.add_argument("--novel", nargs="+", required=True, metavar="SOURCE",
+                   help="unlabeled datasets or recordings (ingested with the model's configuration)")
+    a.add_argument("--out", help="PATERN⁺ model folder to create")
+    a.add_argument("--dry-run", action="store_true", help="report novelty and decisions; retrain nothing")
+    a.add_argument("--report", help="also write the report as JSON here")
+    a.add_argument("--threshold", type=float, default=1.0, help="μ: extrapolation distance in Φ_pro (default 1.0)")
+    a.add_argument("--seed", type=int, default=0, help="random seed for clustering and retraining (default 0)")
+    a.add_argument("--force", action="store_true", help="overwrite --out; write it even if nothing is novel")
+    a.add_argument("--quiet", action="store_true", help="no progress")
+    a.set_defaults(func=cmd_adapt)
     return p
 
 

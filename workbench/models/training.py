@@ -37,6 +37,7 @@ class TrainConfig:
     guard_s: float = 2.0  # train samples this close before a validation stretch are dropped: windows overlap
     knn_k: int = 5  # neighbours for the k-NN terrain accuracy
     threads: int = 2  # torch CPU threads; fixed so that the same seed gives the same weights
+    feature_noise: float = 0.3  # augmentation of f_pro's inputs, in standard deviations of each feature
 
 
 @dataclass
@@ -153,7 +154,16 @@ def train_proprio(model: PaternModel, data: TrainingData, x: np.ndarray, tr: np.
     loss = nn.TripletMarginLoss(margin=cfg.margin, swap=True)
     xt = torch.from_numpy(x)
     va_trip = [torch.from_numpy(t) for t in _triplets(data.labels, va, np.random.default_rng(cfg.seed + 2))]
-    step = lambda b: loss(*(model.f_pro(xt[torch.from_numpy(c)]) for c in b.T))  # noqa: E731
+    gen = torch.Generator().manual_seed(cfg.seed + 5)
+
+    def jitter(x: torch.Tensor) -> torch.Tensor:
+        # Another day on the same terrain shifts every feature a little (speed, wear, weather): train for it.
+        if cfg.feature_noise <= 0:
+            return x
+        shift = cfg.feature_noise * torch.randn(x.shape[0], 1, generator=gen) * torch.randn(1, x.shape[1], generator=gen)
+        return x + shift + cfg.feature_noise * torch.randn(x.shape, generator=gen)
+
+    step = lambda b: loss(*(model.f_pro(jitter(xt[torch.from_numpy(c)])) for c in b.T))  # noqa: E731
     val = lambda: float(loss(*(model.f_pro(xt[t]) for t in va_trip)))  # noqa: E731
     return _fit(model.f_pro, step, val, lambda e: _batches(np.stack(_triplets(data.labels, tr, rng), 1),
                 cfg.batch_pro, rng), cfg.lr_pro, cfg, "f_pro", log)
@@ -208,25 +218,34 @@ def sample_utility_vis(model: PaternModel, data: TrainingData, idx: np.ndarray) 
 
 
 def train(data: TrainingData, prefs: Preferences, feature_names: list[str], cfg: TrainConfig,
-          provenance: dict, log: Callable[[str], None] | None = None, arch: Architecture | None = None) -> PaternModel:
-    """PATERN⁻ from labeled data and the operator's ranking."""
+          provenance: dict, log: Callable[[str], None] | None = None, arch: Architecture | None = None,
+          base: PaternModel | None = None) -> PaternModel:
+    """PATERN⁻ from labeled data and the operator's ranking. With `base` (adaptation, PATERN⁺): f_pro and the
+    feature normalisation of `base` are kept, and f_vis, u_vis and u_pro are trained anew on `data`."""
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     torch.use_deterministic_algorithms(True)
     rng = np.random.default_rng(cfg.seed)
     tr, va = split(data, cfg)
-    arch = arch or Architecture()
-    mean = data.features[tr].mean(0)
-    std = data.features[tr].std(0)
-    std = np.where(std > 1e-8, std, 1.0)  # a constant feature carries no information; keep it finite
+    if base is None:
+        arch = arch or Architecture()
+        mean = data.features[tr].mean(0)
+        std = data.features[tr].std(0)
+        std = np.where(std > 1e-8, std, 1.0)  # a constant feature carries no information; keep it finite
+    else:
+        arch, mean, std = base.arch, base.mean, base.std
     model = PaternModel(arch, data.features.shape[1], {
         "preferences": prefs.to_json(), "feature_names": list(feature_names),
-        "normalization": {"mean": mean.tolist(), "std": std.tolist()}})
+        "normalization": {"mean": np.asarray(mean).tolist(), "std": np.asarray(std).tolist()}})
     x = model.normalize(data.features)
     rank = prefs.rank
     ranks = np.array([rank[t] for t in data.labels])
-    history = {"f_vis": train_visual(model, data, tr, va, cfg, rng, log),
-               "f_pro": train_proprio(model, data, x, tr, va, cfg, rng, log)}
+    history = {"f_vis": train_visual(model, data, tr, va, cfg, rng, log)}
+    if base is None:
+        history["f_pro"] = train_proprio(model, data, x, tr, va, cfg, rng, log)
+    else:
+        model.f_pro.load_state_dict(base.f_pro.state_dict())
+        history["f_pro"] = base.meta.get("training", {}).get("history", {}).get("f_pro", {})
     phi_all, _ = sample_utility_vis(model, data, np.arange(len(data.labels)))
     tv = np.flatnonzero(data.views[tr].ravel())
     phi_tr = model.embed_patches(data.patches[tr].reshape(-1, *data.patches.shape[2:])[tv])

@@ -1,0 +1,163 @@
+"""PATERN⁺ end to end: novel terrains get the preference of the known terrain they feel like, mud is reported
+for an operator, a fresh log of a known terrain is not novel, and the retrained u_vis ranks the novel terrain."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workbench.cli import main
+from workbench.datasets import load as load_dataset
+from workbench.models import load
+
+ROOT = Path(__file__).resolve().parents[2] / "recordings"
+EXPECT = {  # novel source -> the known terrain it must end up ranked as (None: no_match)
+    "pebble_pavement": "concrete", "bush": "marble_rocks", "grass_night": "grass", "mud": None,
+    "concrete_night": "concrete", "concrete_shadows": "concrete",
+}
+
+
+@pytest.fixture(scope="module")
+def novel_sources(make_recording, tmp_path_factory) -> dict[str, Path]:
+    """The committed novel sample logs, and simulated night, shadowed and fresh daylight recordings."""
+    root = tmp_path_factory.mktemp("novel")
+    out = {"pebble_pavement": ROOT / "pebble_pavement_day.mcap", "bush": ROOT / "bush_day.mcap",
+           "grass_night": ROOT / "grass_night.mcap", "mud": ROOT / "mud_day.mcap",
+           "concrete_night": make_recording("concrete", duration=12.0, seed=31, lighting="night"),
+           "concrete_shadows": make_recording("concrete", duration=12.0, seed=32, shadows=True),
+           "grass_fresh": make_recording("grass", duration=12.0, seed=33)}
+    for name, rec in out.items():  # ingest once here: the dry runs and the full run share them
+        assert main(["ingest", str(rec), "--out", str(root / name), "--quiet"]) == 0
+    return {name: root / name for name in out}
+
+
+@pytest.fixture(scope="module")
+def adapted(trained_model, known_datasets, novel_sources, tmp_path_factory):
+    out = tmp_path_factory.mktemp("plus") / "patern+"
+    report = out.with_name("report.json")
+    argv = ["adapt", str(trained_model), "--known", *map(str, known_datasets),
+            "--novel", *map(str, novel_sources.values()), "--out", str(out), "--report", str(report), "--quiet"]
+    assert main(argv) == 0
+    return out, json.loads(report.read_text())
+
+
+def ranked_as(report: dict, source: Path) -> tuple[str | None, str]:
+    """(assigned terrain, decision) of the cluster holding most of `source`'s novel samples."""
+    hits = [c for c in report["clusters"] if str(source) in c["sources"]]
+    assert hits, f"no cluster holds {source}"
+    best = max(hits, key=lambda c: sum(t["end_s"] - t["start_s"] for t in c["time_ranges"] if t["source"] == str(source)))
+    return best["assigned_terrain"], best["decision"]
+
+
+def test_report_schema(adapted):
+    _, report = adapted
+    for c in report["clusters"]:
+        for key in ("name", "sources", "time_ranges", "n_samples", "novelty_mean", "nearest_known", "distance",
+                    "threshold", "decision", "assigned_terrain", "assigned_rank"):
+            assert key in c, key
+        assert c["decision"] in ("extrapolated", "no_match")
+        assert (c["assigned_terrain"] is None) == (c["decision"] == "no_match")
+    assert {"novel_fraction", "rank_acc_vis"} <= set(report["metrics_before"]) & set(report["metrics_after"])
+
+
+def test_decisions(adapted, novel_sources, trained_model):
+    _, report = adapted
+    frac = {Path(s["source"]).name: s["novel_fraction"] for s in report["per_source"]}
+    base = load(trained_model)
+    for name, expected in EXPECT.items():
+        src = novel_sources[name]
+        if frac[name] <= 0.05:
+            # Not visually novel at all: PATERN⁻ itself must already rank it as the expected terrain.
+            assert expected is not None, f"{name} should have been flagged"
+            ds = load_dataset(src)
+            u = base.utility_vis(base.embed_patches(np.asarray(ds.patches[:, 0])))
+            ref = {t: base.meta["clusters"]["vis"][t]["centroid"] for t in ("concrete", "grass", "marble_rocks")}
+            phi = base.embed_patches(np.asarray(ds.patches[:, 0]))
+            nearest = min(ref, key=lambda t: np.linalg.norm(phi - np.array(ref[t]), axis=1).mean())
+            assert nearest == expected, (name, nearest, float(u.mean()))
+            continue
+        terrain, decision = ranked_as(report, src)
+        assert terrain == expected, (name, terrain, decision)
+        assert decision == ("no_match" if expected is None else "extrapolated")
+    assert frac["grass_fresh"] <= 0.05, "a fresh daylight log of a known terrain is not novel"
+    assert any(c["decision"] == "no_match" for c in report["clusters"]) and report["needs_operator_label"]
+
+
+def test_adapted_utility_ranks_the_novel_terrain(adapted, novel_sources, known_datasets):
+    out, _ = adapted
+    plus = load(out)
+    assert plus.meta["stage"] == "patern+" and plus.meta["adaptation"]["clusters"]
+
+    def utilities(path) -> np.ndarray:
+        ds = load_dataset(path)
+        return plus.utility_vis(plus.embed_patches(np.asarray(ds.patches[:, 0])))
+
+    pebble = utilities(novel_sources["pebble_pavement"])
+    known = {Path(p).name: utilities(p) for p in known_datasets}
+
+    def above(a, b) -> float:
+        return float(np.mean(a[:, None] > b[None, :]))
+
+    assert above(pebble, known["grass"]) >= 0.95
+    assert above(known["concrete"], known["grass"]) >= 0.95
+    assert above(known["grass"], known["marble_rocks"]) >= 0.95
+    assert above(known["concrete"], known["marble_rocks"]) >= 0.95
+
+
+def test_decisions_reproducible_with_the_same_seed(adapted, trained_model, known_datasets, novel_sources, tmp_path):
+    _, full = adapted
+    reports = []
+    for i in range(2):
+        rep = tmp_path / f"r{i}.json"
+        assert main(["adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel",
+                     *map(str, novel_sources.values()), "--dry-run", "--report", str(rep), "--quiet"]) == 0
+        reports.append(json.loads(rep.read_text()))
+    key = lambda r: [(c["name"], c["n_samples"], c["decision"], c["assigned_terrain"]) for c in r["clusters"]]  # noqa: E731
+    assert key(reports[0]) == key(reports[1]) == key(full)
+
+
+def test_nothing_novel_writes_no_model(trained_model, known_datasets, novel_sources, tmp_path):
+    out = tmp_path / "plus"
+    res = subprocess.run([sys.executable, "-m", "workbench", "adapt", str(trained_model), "--known",
+                          *map(str, known_datasets), "--novel", str(novel_sources["grass_fresh"]), "--out", str(out),
+                          "--quiet"], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert "nothing novel" in res.stdout and not out.exists()
+
+
+def run(*argv):
+    return subprocess.run([sys.executable, "-m", "workbench", *argv], capture_output=True, text=True, timeout=600)
+
+
+def one_line_error(res, *fragments):
+    lines = [x for x in res.stderr.splitlines() if x.strip()]
+    assert res.returncode != 0 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    for f in fragments:
+        assert f in lines[0], lines[0]
+
+
+def test_bad_input(trained_model, known_datasets, novel_sources, make_recording, tmp_path):
+    known = list(map(str, known_datasets))
+    out = tmp_path / "plus"
+    novel = str(novel_sources["mud"])
+    one_line_error(run("adapt", str(trained_model), "--known", *known, "--novel", novel, "--out", str(out),
+                       "--threshold", "0"), "threshold")
+    cfg = tmp_path / "bands.toml"
+    cfg.write_text("[features]\nslow_bands = [0.5, 2.0, 6.0]\n")
+    other = tmp_path / "other"
+    assert main(["ingest", str(ROOT / "mud_day.mcap"), "--topics", str(cfg), "--out", str(other), "--quiet"]) == 0
+    one_line_error(run("adapt", str(trained_model), "--known", *known, "--novel", str(other), "--out", str(out)),
+                   "feature schemas")
+    from tests.ingest import logtools as lt
+
+    no_imu = lt.drop_topic(lt.IMU)(make_recording("mud", duration=6.0), tmp_path / "no_imu.mcap")
+    one_line_error(run("adapt", str(trained_model), "--known", *known, "--novel", str(no_imu), "--out", str(out)),
+                   "no_imu.mcap", "imu")
+    one_line_error(run("adapt", str(tmp_path / "nomodel"), "--known", *known, "--novel", novel, "--out", str(out)),
+                   "nomodel")
+    assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
