@@ -38,7 +38,7 @@ def test_simulate_then_inspect(tmp_path):
     res = run("simulate", "mud", "--out", str(out), "--duration", "2", "--seed", "4")
     assert res.returncode == 0, res.stderr
     assert out.exists() and (tmp_path / "walk.bag.workbench.json").exists()
-    assert "%" in res.stderr, "a progress bar is shown unless --quiet"
+    assert "Traceback" not in res.stderr and "wrote" in res.stdout
     res = run("inspect", str(out), "--json")
     assert res.returncode == 0, res.stderr
     info = json.loads(res.stdout)

@@ -14,17 +14,17 @@ from .errors import WorkbenchError
 
 def _progress(quiet: bool, total: float, unit: str, desc: str):
     """A tqdm bar (rate and ETA) on stderr, or None when quiet."""
-    if quiet:
+    if quiet or not sys.stderr.isatty():  # in a log file a redrawn bar is noise; the summary says what happened
         return None
     from tqdm import tqdm
 
-    # In a log file (not a terminal) every redraw is a line of its own: redraw rarely there.
-    return tqdm(total=total, unit=unit, desc=desc, dynamic_ncols=True, leave=False,
-                mininterval=0.2 if sys.stderr.isatty() else 5.0,
+    return tqdm(total=total, unit=unit, desc=desc, dynamic_ncols=True, leave=False, mininterval=0.2,
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} {unit} [{elapsed}<{remaining}, {rate_fmt}]")
 
 
-def _check_out(path: Path, force: bool) -> None:
+def _check_out(path: Path, force: bool, file: bool = False) -> None:
+    if file and path.is_dir():
+        raise WorkbenchError("is a directory; give a file name", path)
     if path.exists() and not force:
         raise WorkbenchError("already exists (use --force to overwrite)", path)
     if not path.parent.exists():
@@ -43,8 +43,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if not args.scenario or not args.out:
         raise WorkbenchError("simulate needs SCENARIO and --out PATH (or --list)")
     out = Path(args.out)
-    _check_out(out, args.force)
+    _check_out(out, args.force, file=True)
     fmt = args.format or ("bag" if out.suffix == ".bag" else "mcap")
+    if (fmt == "bag") != (out.suffix == ".bag") or out.suffix not in (".bag", ".mcap"):
+        # Readers go by the suffix: a bag named .mcap (or the reverse) could not be read back.
+        raise WorkbenchError(f"a {fmt} recording needs the suffix {'.bag' if fmt == 'bag' else '.mcap'}", out)
     config = SimConfig(args.scenario)
     if args.config:
         from .config import from_dict, load_toml
@@ -53,7 +56,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             config = from_dict(SimConfig, load_toml(args.config), config)
         except ValueError as e:
             raise WorkbenchError(str(e), args.config) from None
-    overrides = {"scenario": args.scenario, "format": fmt, "seed": args.seed, "lighting": args.lighting}
+    overrides = {"scenario": args.scenario, "format": fmt}
+    if args.seed is not None:  # flags win over the --config file, which wins over the defaults
+        overrides["seed"] = args.seed
+    if args.lighting is not None:
+        overrides["lighting"] = args.lighting
     if args.duration is not None:
         overrides["duration"] = args.duration
     if args.shadows:
@@ -110,7 +117,7 @@ def cmd_ingest(args: argparse.Namespace) -> int:
     from .ingest.pipeline import Labels, ingest
     from .ros.reader import open_recording
 
-    if args.terrain and args.labels:
+    if args.terrain is not None and args.labels:
         raise WorkbenchError("give --terrain or --labels, not both")
     config = IngestConfig()
     if args.topics:
@@ -120,7 +127,7 @@ def cmd_ingest(args: argparse.Namespace) -> int:
             raise WorkbenchError(str(e), args.topics) from None
     if args.jobs < 1:
         raise WorkbenchError(f"--jobs must be at least 1, not {args.jobs}")
-    if args.terrain:
+    if args.terrain is not None:
         labels = Labels(terrain=check_terrain_name(args.terrain))
     elif args.labels:
         labels = Labels(ranges=tuple(read_label_ranges(args.labels)), path=args.labels)
@@ -255,8 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--format", choices=("mcap", "mcap-ros1", "bag"),
                    help="mcap: ROS2 CDR (default); mcap-ros1: ROS1 profile; bag: ROS1 bag (default for .bag)")
     s.add_argument("--duration", type=float, help="seconds to record (default: the scenario's)")
-    s.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    s.add_argument("--lighting", choices=("day", "overcast", "night"), default="day")
+    s.add_argument("--seed", type=int, help="random seed (default 0)")
+    s.add_argument("--lighting", choices=("day", "overcast", "night"), help="default: day")
     s.add_argument("--shadows", action="store_true", help="cast tree shadows over the ground")
     s.add_argument("--jpeg-quality", type=int, help="JPEG quality of camera frames (default 70)")
     s.add_argument("--config", help="TOML file overriding simulator settings (tables rig, robot, rates, topics)")
@@ -297,10 +304,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("datasets", nargs="+", metavar="DATASET", help="labeled dataset folders (from ingest)")
     t.add_argument("--preferences", required=True, help='TOML: order = ["concrete", "grass", "marble_rocks"]')
     t.add_argument("--out", required=True, help="model folder to create")
-    t.add_argument("--epochs", type=int, help="at most this many epochs per network (default 40)")
+    t.add_argument("--epochs", type=int, help="cap on every network's epochs (default: early stopping within 40 per "
+                                             "encoder and 150 per utility; a low cap leaves the utilities unfit)")
     t.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     t.add_argument("--force", action="store_true", help="overwrite --out if it exists")
-    t.add_argument("--quiet", action="store_true", help="no per-epoch progress")
+    t.add_argument("--quiet", action="store_true", help="no per-epoch progress or summary")
     t.set_defaults(func=cmd_train)
 
     a = sub.add_parser("adapt", help="PATERN⁺: detect novel terrain, extrapolate its preference, retrain",
@@ -335,3 +343,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"workbench {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `workbench inspect ... | head`: the reader left, nothing more to say
+        sys.stderr.close()
+        return 0

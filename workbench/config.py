@@ -20,6 +20,10 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         return tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise WorkbenchError("no such file", path) from None
+    except IsADirectoryError:
+        raise WorkbenchError("is a directory, not a TOML file", path) from None
+    except OSError as e:
+        raise WorkbenchError(f"cannot read: {e.strerror}", path) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise WorkbenchError(f"not valid TOML: {e}", path) from None
 

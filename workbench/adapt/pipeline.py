@@ -37,8 +37,8 @@ class AdaptConfig:
 @dataclass
 class Novel:
     data: TrainingData  # labels unused ("")
-    names: list[str]  # per source index: the SOURCE as given
-    digests: list[str]
+    names: list[str]  # per source index: the SOURCE as given (SOURCE:recording inside a multi-recording dataset)
+    digests: list[str]  # per SOURCE
 
 
 def _ingest_config(model: PaternModel) -> IngestConfig:
@@ -51,7 +51,7 @@ def load_novel(sources: list[str], model: PaternModel, tmp: Path) -> Novel:
     """Datasets as they are; recordings ingested on the fly with the model's ingest configuration."""
     from ..ingest.pipeline import Labels, ingest
 
-    parts, names, digests = [], [], []
+    parts, names, digests, sources_of = [], [], [], []
     for i, src in enumerate(sources):
         path = Path(src)
         if not (path / "info.json").is_file():
@@ -61,15 +61,18 @@ def load_novel(sources: list[str], model: PaternModel, tmp: Path) -> Novel:
         ds = load_dataset(path)
         check_schema(model, ds, src)
         parts.append(ds)
-        names.append(src)
         digests.append(dataset_digest(path))
+        # Time ranges are per recording: a dataset of several recordings names each as SOURCE:recording.
+        inner = [s.path for s in ds.info.sources]
+        base_index = len(names)
+        names += [src] if len(inner) == 1 else [f"{src}:{p}" for p in inner]
+        sources_of.append(base_index + ds.samples["source"].to_numpy())
     n = sum(len(d) for d in parts)
     if n == 0:
         raise WorkbenchError("the novel set is empty (no samples)", ", ".join(sources))
     cat = lambda f: np.concatenate([f(d) for d in parts])  # noqa: E731
     data = TrainingData(cat(lambda d: np.asarray(d.patches)), cat(lambda d: d.views), cat(lambda d: d.features),
-                        np.array([""] * n, dtype=object).astype(str),
-                        np.concatenate([np.full(len(d), i) for i, d in enumerate(parts)]),
+                        np.array([""] * n, dtype=object).astype(str), np.concatenate(sources_of),
                         cat(lambda d: d.samples["time_s"].to_numpy()))
     return Novel(data, names, digests)
 
@@ -181,7 +184,7 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
                        "rank_acc_vis": M.ranking_accuracy(np.concatenate([sc.u_vis[use], ksc.u_vis]), r)}
     report["retrained"] = True
     plus.meta["adaptation"] = {"base_model": model_path, "base_metrics": base.meta.get("metrics"),
-                               "novel_sources": [{"source": n, "sha256": h} for n, h in zip(novel.names, novel.digests)],
+                               "novel_sources": [{"source": n, "sha256": h} for n, h in zip(sources, novel.digests)],
                                "mu": cfg.mu, "calibration": cal.to_json(), "clusters": report["clusters"],
                                "metrics_before": report["metrics_before"], "metrics_after": report["metrics_after"]}
     return plus, report

@@ -60,3 +60,26 @@ class IngestConfig:
     camera_fallback: CameraFallback = field(default_factory=CameraFallback)
     gaps: GapConfig = field(default_factory=GapConfig)
     ground_z: float = 0.0  # height of the ground in the odometry frame, m (Spot's odom: ground at 0)
+
+    def validate(self) -> None:
+        """A one-line error for settings no log can be ingested with."""
+        from ..errors import WorkbenchError
+
+        s, f = self.sampling, self.features
+        checks = [(s.spacing_m >= 0.01, "sampling.spacing_m must be at least 0.01 m"),
+                  (1 <= s.n_views <= 64, "sampling.n_views must be 1-64"),
+                  (8 <= s.patch_px <= 512, "sampling.patch_px must be 8-512"),
+                  (s.px_per_m > 0, "sampling.px_per_m must be positive"),
+                  (0 <= s.max_empty_fraction < 1, "sampling.max_empty_fraction must be in [0, 1)"),
+                  (s.max_view_distance_m > 0 and s.max_travel_back_m > 0, "sampling distances must be positive"),
+                  (f.window_s > 0 and f.inertial_rate_hz > 0 and f.slow_rate_hz > 0,
+                   "features.window_s and the rates must be positive"),
+                  (all(b > 0 for b in f.inertial_bands + f.slow_bands), "feature bands must be positive"),
+                  (list(f.inertial_bands) == sorted(set(f.inertial_bands)) and len(f.inertial_bands) >= 2
+                   and list(f.slow_bands) == sorted(set(f.slow_bands)) and len(f.slow_bands) >= 2,
+                   "feature bands must be increasing, at least two edges each"),
+                  (max(f.inertial_bands) <= f.inertial_rate_hz / 2 and max(f.slow_bands) <= f.slow_rate_hz / 2,
+                   "feature bands must stay below each rate's Nyquist frequency")]
+        for ok, msg in checks:
+            if not ok:
+                raise WorkbenchError(msg)

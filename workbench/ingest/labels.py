@@ -31,19 +31,30 @@ def read_label_ranges(path: str | Path) -> list[LabelRange]:
     """Ranges from a CSV with columns start, end, terrain (seconds from the recording's start)."""
     path = Path(path)
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as e:
-        raise WorkbenchError(f"cannot read labels: {e.__class__.__name__}", path) from None
-    rows = list(csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#")))
-    if not rows or not {"start", "end", "terrain"} <= set(rows[0]):
-        raise WorkbenchError("labels file needs a header row 'start,end,terrain' and at least one range", path)
+        text = path.read_text(encoding="utf-8-sig")  # an Excel export starts with a byte-order mark
+    except FileNotFoundError:
+        raise WorkbenchError("no such labels file", path) from None
+    except IsADirectoryError:
+        raise WorkbenchError("is a directory, not a labels CSV", path) from None
+    except OSError as e:
+        raise WorkbenchError(f"cannot read labels: {e.strerror}", path) from None
+    except UnicodeDecodeError:
+        raise WorkbenchError("labels file is not UTF-8 text", path) from None
+    reader = csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#"))
+    reader.fieldnames = [f.strip() for f in (reader.fieldnames or [])]
+    rows = [{k: (v or "").strip() for k, v in row.items() if k} for row in reader]
+    if not rows or not {"start", "end", "terrain"} <= set(reader.fieldnames):
+        raise WorkbenchError(f"labels file needs a header row 'start,end,terrain' and at least one range "
+                             f"(found header {','.join(reader.fieldnames) or 'none'})", path)
     ranges = []
     for n, row in enumerate(rows, start=2):
         try:
             start, end = float(row["start"]), float(row["end"])
         except (TypeError, ValueError):
             raise WorkbenchError(f"line {n}: start and end must be numbers (seconds)", path) from None
-        if not (np.isfinite(start) and np.isfinite(end)) or start < 0 or end <= start:
+        if not (np.isfinite(start) and np.isfinite(end)):
+            raise WorkbenchError(f"line {n}: start and end must be finite seconds", path)
+        if start < 0 or end <= start:
             raise WorkbenchError(f"line {n}: range {row['start']}..{row['end']} is empty or negative", path)
         ranges.append(LabelRange(start, end, check_terrain_name((row["terrain"] or "").strip(), path)))
     ranges.sort(key=lambda r: r.start_s)

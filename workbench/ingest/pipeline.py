@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import __version__
 from ..datasets import DatasetWriter, merge
-from ..datasets.info import SourceInfo
+from ..datasets.info import PatchInfo, SourceInfo
 from ..datasets.stats import per_terrain_counts
 from ..errors import WorkbenchError
 from ..ros.reader import open_recording
@@ -92,7 +92,8 @@ def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: 
     if streams.feet_missing:
         notes.append(f"feet features absent: {streams.feet_missing}")
     n, v = plan.frames.shape
-    with DatasetWriter(out, n, v, names, groups, _config_dict(config)) as writer:
+    patch = PatchInfo(size_px=config.sampling.patch_px, px_per_m=config.sampling.px_per_m)
+    with DatasetWriter(out, n, v, names, groups, _config_dict(config), patch=patch) as writer:
         bad = extract_patches(rec, roles.camera, roles.camera_type, streams.camera_log_order, plan, calib,
                               config.sampling.patch_px, writer.set_patches,
                               (lambda k: progress("patches", 0.4 + 0.6 * k / n)) if progress else None)
@@ -127,6 +128,7 @@ def ingest(paths: list[str | Path], out: str | Path, config: IngestConfig, label
            force: bool = False, on_shard: Callable[[ShardReport], None] | None = None,
            progress: Callable[[str, float], None] | None = None) -> list[ShardReport]:
     """Ingest every recording into a shard (in parallel with `jobs`) and merge them, in input order, into `out`."""
+    config.validate()
     out = Path(out)
     if out.exists() and not force:
         raise WorkbenchError("already exists (use --force to overwrite)", out)

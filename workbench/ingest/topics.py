@@ -53,6 +53,8 @@ class Roles:
 def resolve(rec: Recording, overrides: TopicMap) -> Roles:
     present = {t.name: t.msgtype for t in rec.topics if t.count > 0}
     listing = ", ".join(f"{n} ({t.split('/')[-1]})" for n, t in sorted(present.items())) or "none"
+    if rec.warnings:  # e.g. a truncated file: what was lost explains what is missing
+        listing += f" ({'; '.join(rec.warnings)})"
     chosen: dict[str, str | None] = {}
     for f in fields(TopicMap):
         role, types = f.name, TYPES[f.name]

@@ -96,6 +96,7 @@ class PaternModel:
             tensors = {f"{name}.{k}": v.detach().contiguous() for name, m in self.modules().items()
                        for k, v in m.state_dict().items()}
             save_file(tensors, str(tmp / WEIGHTS_FILE), metadata={"format": "pt", "workbench": FORMAT})
+            os.chmod(tmp / WEIGHTS_FILE, 0o644)  # safetensors writes 0600; the model is meant to be shared
             meta = dict(self.meta, format=FORMAT, version=VERSION, architecture=asdict(self.arch),
                         n_features=self.n_features,
                         normalization={"mean": self.mean.tolist(), "std": self.std.tolist()})
@@ -146,6 +147,7 @@ def load(path: str | Path) -> PaternModel:
         for name, module in model.modules().items():
             prefix = f"{name}."
             module.load_state_dict({k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)})
-    except (KeyError, TypeError, ValueError, RuntimeError, OSError) as e:
-        raise WorkbenchError(f"cannot load model: {str(e).splitlines()[0]}", path) from None
+    except Exception as e:  # noqa: BLE001 - safetensors raises its own error type for damaged files
+        raise WorkbenchError(f"cannot load model ({WEIGHTS_FILE} or {META_FILE} damaged): "
+                             f"{(str(e).splitlines() or [type(e).__name__])[0]}", path) from None
     return model.eval()

@@ -34,9 +34,10 @@ def labeled_data(paths: list[str], prefs: Preferences, prefs_path: object) -> tu
     present = sorted({t for t in labels if t is not None})
     ranked = set(prefs.terrains)
     missing = [t for t in present if t not in ranked]
-    if missing:
-        raise WorkbenchError(f"the data has terrain(s) the ranking omits: {', '.join(missing)}", prefs_path)
     absent = [t for t in prefs.terrains if t not in present]
+    if missing:
+        also = f"; it ranks {', '.join(absent)}, which the data lacks (a typo?)" if absent else ""
+        raise WorkbenchError(f"the data has terrain(s) the ranking omits: {', '.join(missing)}{also}", prefs_path)
     if absent:
         raise WorkbenchError(f"ranks terrain(s) absent from the data: {', '.join(absent)} "
                              f"(the data has {', '.join(present)})", prefs_path)

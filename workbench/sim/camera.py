@@ -30,6 +30,17 @@ class CameraRig:
     max_range: float = 7.0  # ground farther than this is lost in haze, m (the BEV reaches 5 m)
     jpeg_quality: int = 70  # JPEG quality of the published frames, 1-100
 
+    def validate(self) -> None:
+        """ValueError for a rig that cannot see the ground ahead."""
+        if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
+            raise ValueError(f"rig width and height must be 16-8192 px, not {self.width}x{self.height}")
+        if not 10 <= self.hfov_deg <= 170:
+            raise ValueError(f"rig hfov_deg must be 10-170, not {self.hfov_deg:g}")
+        if not 0.1 <= self.mount_height <= 5 or not -90 < self.pitch_deg < 90:
+            raise ValueError("rig mount_height must be 0.1-5 m and pitch_deg between -90 and 90 (positive: down)")
+        if not 1 <= self.jpeg_quality <= 100 or not self.max_range > 1:
+            raise ValueError("rig jpeg_quality must be 1-100 and max_range over 1 m")
+
     def camera(self) -> PinholeCamera:
         return PinholeCamera.from_fov(self.width, self.height, self.hfov_deg)
 

@@ -72,8 +72,11 @@ def plan(config: SimConfig, textured: bool = True) -> Simulation:
     lighting(config.lighting)  # validate early
     rng_path, rng_world = _rngs(config.seed)[:2]
     duration = float(config.duration if config.duration is not None else sc.duration)
-    if not duration > 0:
-        raise ValueError(f"duration must be positive, not {duration}")
+    if not 0 < duration <= 3600:
+        raise ValueError(f"duration must be between 0 and 3600 s, not {duration:g}")
+    if config.seed < 0:
+        raise ValueError(f"seed must be non-negative, not {config.seed}")
+    config.rig.validate()
     if sc.route:
         traj = robot.follow(np.array(sc.route), config.robot, rng_path, max_duration=duration)
     else:
