@@ -4,17 +4,12 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 
 import pytest
 
+from tests.cli_helpers import one_line_error, run
 from workbench import __version__
 from workbench.cli import main
-
-
-def run(*argv: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "workbench", *argv], capture_output=True, text=True, timeout=300)
 
 
 def test_help_lists_subcommands_and_version():
@@ -48,15 +43,6 @@ def test_simulate_then_inspect(tmp_path):
     assert info["metadata"]["workbench.simulation"]["scenario"] == "mud"
     table = run("inspect", str(out)).stdout
     assert "/spot/status/feet" in table and "spot_msgs/msg/FootStateArray" in table
-
-
-def one_line_error(res: subprocess.CompletedProcess, *fragments: str) -> None:
-    assert res.returncode != 0
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, res.stderr
-    assert "Traceback" not in res.stderr
-    for frag in fragments:
-        assert frag in lines[0], lines[0]
 
 
 def test_simulate_bad_input(tmp_path):

@@ -177,7 +177,12 @@ def cmd_ingest(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    if (Path(args.path) / "model.json").is_file():
+    path = Path(args.path)
+    if not path.exists():
+        raise WorkbenchError("no such dataset or model", path)
+    if path.is_file():
+        raise WorkbenchError("a file, not a dataset or model folder (for a recording, use `workbench inspect`)", path)
+    if (path / "model.json").is_file():
         from .models import load as load_model
         from .models.describe import describe_model, format_model
 

@@ -14,17 +14,26 @@ from .errors import WorkbenchError
 T = TypeVar("T")
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
+def read_user_text(path: str | Path, what: str) -> str:
+    """The text of a file the user named (`what` it should be, for the message), or a one-line error."""
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text())
+        return path.read_text(encoding="utf-8-sig")  # an editor's or Excel's byte-order mark is not content
     except FileNotFoundError:
-        raise WorkbenchError("no such file", path) from None
+        raise WorkbenchError(f"no such {what}", path) from None
     except IsADirectoryError:
-        raise WorkbenchError("is a directory, not a TOML file", path) from None
+        raise WorkbenchError(f"is a directory, not a {what}", path) from None
     except OSError as e:
-        raise WorkbenchError(f"cannot read: {e.strerror}", path) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise WorkbenchError(f"cannot read the {what}: {e.strerror}", path) from None
+    except UnicodeDecodeError:
+        raise WorkbenchError(f"the {what} is not UTF-8 text", path) from None
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    text = read_user_text(path, "TOML file")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
         raise WorkbenchError(f"not valid TOML: {e}", path) from None
 
 

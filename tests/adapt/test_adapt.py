@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.cli_helpers import one_line_error, run
 from workbench.cli import main
 from workbench.datasets import load as load_dataset
 from workbench.models import load
@@ -128,17 +129,6 @@ def test_nothing_novel_writes_no_model(trained_model, known_datasets, novel_sour
                           "--quiet"], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert "nothing novel" in res.stdout and not out.exists()
-
-
-def run(*argv):
-    return subprocess.run([sys.executable, "-m", "workbench", *argv], capture_output=True, text=True, timeout=600)
-
-
-def one_line_error(res, *fragments):
-    lines = [x for x in res.stderr.splitlines() if x.strip()]
-    assert res.returncode != 0 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
-    for f in fragments:
-        assert f in lines[0], lines[0]
 
 
 def test_bad_input(trained_model, known_datasets, novel_sources, make_recording, tmp_path):

@@ -118,7 +118,8 @@ def rewrite(src: str | os.PathLike, dst: str | os.PathLike, fn: RewriteFn | None
 def to_rosbag2(src: str | os.PathLike, dst_dir: str | os.PathLike, storage: str = "sqlite3") -> Path:
     """Copy `src` (ROS2 MCAP) into a ROS2 bag folder with `storage` "sqlite3" or "mcap"; connections carry
     their message definitions; the MCAP's metadata goes to the bag's custom_data (flattened name.key)."""
-    from rosbags.rosbag2 import StoragePlugin, Writer as Bag2Writer
+    from rosbags.rosbag2 import StoragePlugin
+    from rosbags.rosbag2 import Writer as Bag2Writer
 
     plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
     store = typestore(2)

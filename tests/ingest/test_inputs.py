@@ -7,13 +7,12 @@ Every input derives from a short simulated recording through `logtools` (mcap + 
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.cli_helpers import one_line_error, run
 from workbench.cli import main
 from workbench.datasets import load
 from workbench.ros.reader import MCAP_MAGIC, open_recording
@@ -22,21 +21,6 @@ from workbench.sim.camera import CameraRig
 from . import logtools as lt
 
 DURATION = 8.0  # s: 2 s of feature window, then ~28 samples on grass
-
-
-def run(*argv: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "workbench", *map(str, argv)], capture_output=True, text=True,
-                          timeout=300)
-
-
-def one_line_error(res: subprocess.CompletedProcess, *fragments: str) -> str:
-    assert res.returncode != 0, res.stdout + res.stderr
-    assert "Traceback" not in res.stderr, res.stderr
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, res.stderr
-    for frag in fragments:
-        assert frag in lines[0], lines[0]
-    return lines[0]
 
 
 def ingest(recs, out: Path, *extra: str) -> Path:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from safetensors.numpy import load_file
 
+from tests.cli_helpers import one_line_error, run
 from workbench.cli import main
 from workbench.datasets import load as load_dataset
 from workbench.models import load
@@ -79,17 +80,6 @@ def test_info_describes_the_model(trained_model):
 def test_grouped_preferences():
     p = parse(["concrete", ["dirt", "gravel"], "marble_rocks"])
     assert p.rank == {"concrete": 0, "dirt": 1, "gravel": 1, "marble_rocks": 2}
-
-
-def run(*argv):
-    return subprocess.run([sys.executable, "-m", "workbench", *argv], capture_output=True, text=True, timeout=300)
-
-
-def one_line_error(res, *fragments):
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert res.returncode != 0 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
-    for f in fragments:
-        assert f in lines[0], lines[0]
 
 
 @pytest.mark.parametrize("prefs,fragment", [

@@ -10,8 +10,17 @@ from workbench.errors import WorkbenchError
 from workbench.ros.inspect import format_inspect, inspect_recording, iso_utc
 from workbench.ros.writer import RecordingWriter
 
-from .test_reader import ALL_FORMATS, ATTACHMENTS, METADATA, MS, T0, expected_topics, sample, write_chunky_mcap
-from .test_reader import recordings  # noqa: F401  (the fixture)
+from .test_reader import (
+    ALL_FORMATS,
+    ATTACHMENTS,
+    METADATA,
+    MS,
+    T0,
+    expected_topics,
+    recordings,  # noqa: F401  (the fixture)
+    sample,
+    write_chunky_mcap,
+)
 
 KEYS = {"path", "format", "profile", "storage", "size_bytes", "duration_s", "start_ns", "end_ns", "start_iso",
         "end_iso", "n_messages", "topics", "metadata", "attachments", "warnings"}

@@ -10,8 +10,10 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from mcap.writer import CompressionType, Writer as McapWriter
-from rosbags.rosbag2 import StoragePlugin, Writer as Bag2Writer
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Bag2Writer
 
 from workbench.errors import WorkbenchError
 from workbench.ros.build import build, stamp

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import read_user_text
 from ..errors import WorkbenchError
 
 NAME = re.compile(r"^[a-z0-9][a-z0-9_\-]*$")  # terrain names are identifiers: they key preferences and tables
@@ -30,16 +31,7 @@ def check_terrain_name(name: str, where: object = None) -> str:
 def read_label_ranges(path: str | Path) -> list[LabelRange]:
     """Ranges from a CSV with columns start, end, terrain (seconds from the recording's start)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")  # an Excel export starts with a byte-order mark
-    except FileNotFoundError:
-        raise WorkbenchError("no such labels file", path) from None
-    except IsADirectoryError:
-        raise WorkbenchError("is a directory, not a labels CSV", path) from None
-    except OSError as e:
-        raise WorkbenchError(f"cannot read labels: {e.strerror}", path) from None
-    except UnicodeDecodeError:
-        raise WorkbenchError("labels file is not UTF-8 text", path) from None
+    text = read_user_text(path, "labels file")
     reader = csv.DictReader(line for line in text.splitlines() if line.strip() and not line.startswith("#"))
     reader.fieldnames = [f.strip() for f in (reader.fieldnames or [])]
     rows = [{k: (v or "").strip() for k, v in row.items() if k} for row in reader]
