@@ -151,3 +151,26 @@ def test_bad_input(trained_model, known_datasets, novel_sources, make_recording,
     one_line_error(run("adapt", str(tmp_path / "nomodel"), "--known", *known, "--novel", novel, "--out", str(out)),
                    "nomodel")
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_empty_novel_set_and_other_geometry(trained_model, known_datasets, tmp_path):
+    from workbench.datasets import DatasetWriter
+    from workbench.datasets.info import PatchInfo
+
+    model = load(trained_model)
+    ref = load_dataset(known_datasets[0])
+    empty = tmp_path / "empty"
+    with DatasetWriter(empty, 0, ref.info.n_views, ref.feature_names, dict(ref.info.features.groups), {}) as w:
+        w.set_rows({"id": [], "source": np.zeros(0, np.int32), "time_s": np.zeros(0), "stamp_ns": np.zeros(0, np.int64),
+                    "x": np.zeros(0), "y": np.zeros(0), "yaw": np.zeros(0), "speed": np.zeros(0), "terrain": [],
+                    "features": np.zeros((0, model.n_features), np.float32)})
+    out = tmp_path / "plus"
+    one_line_error(run("adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel", str(empty),
+                       "--out", str(out)), "empty")
+    coarse = tmp_path / "coarse"
+    cfg = tmp_path / "coarse.toml"
+    cfg.write_text("[sampling]\npx_per_m = 100.0\n")
+    assert main(["ingest", str(ROOT / "mud_day.mcap"), "--topics", str(cfg), "--out", str(coarse), "--quiet"]) == 0
+    one_line_error(run("adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel", str(coarse),
+                       "--out", str(out)), "patch geometry")
+    assert not out.exists()
