@@ -42,10 +42,8 @@ class Scores:
 
 def scores(model: PaternModel, patches: np.ndarray, views: np.ndarray, features: np.ndarray,
            cal: Calibration | None = None) -> Scores:
-    n, v = views.shape
-    phi = model.embed_patches(patches.reshape(-1, *patches.shape[2:])).reshape(n, v, -1)
-    u = model.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(n, v)
-    u_vis = (u * views).sum(1) / np.maximum(views.sum(1), 1)
+    n = len(views)
+    phi, u_vis = model.embed_views(patches, views)
     phi_pro = model.embed_features(features)
     u_pro = model.utility_pro(phi_pro)
     dist = np.zeros(n)
@@ -65,13 +63,12 @@ def smooth(values: np.ndarray, source: np.ndarray, time_s: np.ndarray, width: in
     return out
 
 
-def calibrate(model: PaternModel, patches, views, features, labels: np.ndarray, source, time_s,
-              cfg: NoveltyConfig) -> Calibration:
-    """Thresholds from known validation samples (their terrains' clusters come from the training split)."""
+def calibrate(model: PaternModel, sc: Scores, labels: np.ndarray, source, time_s, cfg: NoveltyConfig) -> Calibration:
+    """Thresholds from the scores `sc` of known validation samples (their terrains' clusters come from the
+    training split)."""
     clusters = model.meta["clusters"]["vis"]
     terrains = sorted(clusters)
     cents = np.array([clusters[t]["centroid"] for t in terrains])
-    sc = scores(model, patches, views, features)
     tau_u = float(np.quantile(smooth(sc.disagreement, source, time_s, cfg.smooth), cfg.quantile)) * cfg.factor
     radius = []
     for i, t in enumerate(terrains):

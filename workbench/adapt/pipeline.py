@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,12 +13,13 @@ import numpy as np
 from ..config import from_dict
 from ..datasets import load as load_dataset
 from ..errors import WorkbenchError
+from ..hashing import sha256
 from ..ingest.config import IngestConfig
 from ..models import load as load_model
 from ..models import metrics as M
 from ..models.model import PaternModel
 from ..models.preferences import Preferences
-from ..models.train_cli import dataset_digest, labeled_data
+from ..models.train_cli import labeled_data
 from ..models.training import TrainConfig, TrainingData, split, train
 from . import novelty as N
 from .clustering import ClusterConfig, cluster, feel_coordinates
@@ -61,7 +61,7 @@ def load_novel(sources: list[str], model: PaternModel, tmp: Path) -> Novel:
         ds = load_dataset(path)
         check_schema(model, ds, src)
         parts.append(ds)
-        digests.append(dataset_digest(path))
+        digests.append(sha256(path))
         # Time ranges are per recording: a dataset of several recordings names each as SOURCE:recording.
         inner = [s.path for s in ds.info.sources]
         base_index = len(names)
@@ -95,9 +95,9 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
         raise WorkbenchError(f"--threshold must be positive, not {cfg.mu}")
     base = load_model(model_path)
     prefs = base.preferences
-    for k in known:
-        check_schema(base, load_dataset(k), k)
-    present = {t for t in load_dataset(known if len(known) > 1 else known[0]).labels if t is not None}
+    kds = load_dataset(known if len(known) > 1 else known[0])  # loading several checks they agree with each other
+    check_schema(base, kds, ", ".join(known))
+    present = {t for t in kds.labels if t is not None}
     # The known data may hold fewer terrains than the model ranks; the ranking it is checked against shrinks.
     kprefs = Preferences(tuple(tuple(t for t in g if t in present) for g in prefs.order if set(g) & present))
     kdata, names, _ = labeled_data(known, kprefs, model_path)
@@ -105,8 +105,8 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
                           if k in {f.name for f in dataclasses.fields(TrainConfig)}})
     tcfg = dataclasses.replace(tcfg, seed=cfg.seed)
     _, va = split(kdata, tcfg)
-    cal = N.calibrate(base, kdata.patches[va], kdata.views[va], kdata.features[va], kdata.labels[va],
-                      kdata.source[va], kdata.time_s[va], cfg.novelty)
+    known_before = N.scores(base, kdata.patches[va], kdata.views[va], kdata.features[va])
+    cal = N.calibrate(base, known_before, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)
     with tempfile.TemporaryDirectory(prefix="workbench-adapt-") as tmp:
         novel = load_novel(sources, base, Path(tmp))
     d = novel.data
@@ -168,14 +168,12 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
                                                                    "ingest_config", "preferences_file")},
                       stage="patern+", base_preferences=prefs.to_json())
     plus = train(agg, plus_prefs, names, tcfg, provenance, log=log, base=base)
-    cal_after = N.calibrate(plus, kdata.patches[va], kdata.views[va], kdata.features[va], kdata.labels[va],
-                            kdata.source[va], kdata.time_s[va], cfg.novelty)
+    known_after = N.scores(plus, kdata.patches[va], kdata.views[va], kdata.features[va])
+    cal_after = N.calibrate(plus, known_after, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)
     after = N.scores(plus, d.patches, d.views, d.features, cal_after)
     flagged_after = N.flag(after, cal_after, d.source, d.time_s, cfg.novelty)
     ranks_novel = np.array([plus_prefs.rank[t] for t in new_labels[use]])
     ranks_known = np.array([rank[t] for t in kdata.labels[va]])
-    known_before = N.scores(base, kdata.patches[va], kdata.views[va], kdata.features[va])
-    known_after = N.scores(plus, kdata.patches[va], kdata.views[va], kdata.features[va])
     r = np.concatenate([ranks_novel, ranks_known])
     for key, sc, ksc, fl in (("metrics_before", before, known_before, flagged),
                              ("metrics_after", after, known_after, flagged_after)):

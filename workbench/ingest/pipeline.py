@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import shutil
 import tempfile
 from concurrent.futures import ProcessPoolExecutor
@@ -18,6 +17,7 @@ from ..datasets import DatasetWriter, merge
 from ..datasets.info import PatchInfo, SourceInfo
 from ..datasets.stats import per_terrain_counts
 from ..errors import WorkbenchError
+from ..hashing import sha256
 from ..ros.reader import open_recording
 from . import labels as labelling
 from .calibration import calibrate
@@ -45,16 +45,6 @@ class ShardReport:
     dropped: dict[str, int]
     warnings: list[str]
     seconds: float  # log duration
-
-
-def sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
-    for f in files:
-        with open(f, "rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                h.update(block)
-    return h.hexdigest()
 
 
 def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: Labels, source_label: str,

@@ -64,6 +64,14 @@ class PaternModel:
                for i in range(0, len(patches), batch)]
         return np.concatenate(out) if out else np.zeros((0, self.arch.embed_dim), np.float32)
 
+    def embed_views(self, patches: np.ndarray, views: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For samples of V views (N, V, 64, 64, 3) with validity (N, V): φ_vis of every view (N, V, 8) and
+        u_vis averaged over each sample's valid views (N,)."""
+        n, v = views.shape
+        phi = self.embed_patches(patches.reshape(-1, *patches.shape[2:])).reshape(n, v, -1)
+        u = self.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(n, v)
+        return phi, (u * views).sum(1) / np.maximum(views.sum(1), 1)
+
     @torch.no_grad()
     def embed_features(self, features: np.ndarray) -> np.ndarray:
         """φ_pro of raw proprioceptive feature vectors (N, F); normalisation is part of the model."""

@@ -3,26 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from ..datasets import load
 from ..errors import WorkbenchError
+from ..hashing import sha256
 from .model import PaternModel
 from .preferences import Preferences
 from .training import TrainConfig, TrainingData, train
-
-
-def dataset_digest(path: str | Path) -> str:
-    h = hashlib.sha256()
-    for name in ("info.json", "samples.parquet", "patches.npy", "views.npy"):
-        with open(Path(path) / name, "rb") as f:
-            for block in iter(lambda: f.read(1 << 20), b""):
-                h.update(block)
-    return h.hexdigest()
 
 
 def labeled_data(paths: list[str], prefs: Preferences, prefs_path: object) -> tuple[TrainingData, list[str], dict]:
@@ -49,7 +39,7 @@ def labeled_data(paths: list[str], prefs: Preferences, prefs_path: object) -> tu
                         np.array([labels[i] for i in idx], dtype=object).astype(str),
                         ds.samples["source"].to_numpy()[idx], ds.samples["time_s"].to_numpy()[idx])
     provenance = {
-        "datasets": [{"path": str(p), "sha256": dataset_digest(p), "n_samples": int(load(p).info.n_samples)}
+        "datasets": [{"path": str(p), "sha256": sha256(p), "n_samples": int(load(p).info.n_samples)}
                      for p in paths],
         "feature_groups": dict(ds.info.features.groups),
         "patch": ds.info.patch.to_dict(),

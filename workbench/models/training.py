@@ -208,15 +208,6 @@ def train_utility_pro(model: PaternModel, phi_pro: np.ndarray, target: np.ndarra
                 "u_pro", log, cfg.utility_epochs)
 
 
-def sample_utility_vis(model: PaternModel, data: TrainingData, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(φ_vis of each sample's nearest view, u_vis averaged over its valid views)."""
-    v = data.views[idx]
-    flat = data.patches[idx].reshape(-1, *data.patches.shape[2:])
-    phi = model.embed_patches(flat).reshape(len(idx), v.shape[1], -1)
-    u = model.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(len(idx), -1)
-    return phi[:, 0], (u * v).sum(1) / np.maximum(v.sum(1), 1)
-
-
 def train(data: TrainingData, prefs: Preferences, feature_names: list[str], cfg: TrainConfig,
           provenance: dict, log: Callable[[str], None] | None = None, arch: Architecture | None = None,
           base: PaternModel | None = None) -> PaternModel:
@@ -246,12 +237,16 @@ def train(data: TrainingData, prefs: Preferences, feature_names: list[str], cfg:
     else:
         model.f_pro.load_state_dict(base.f_pro.state_dict())
         history["f_pro"] = base.meta.get("training", {}).get("history", {}).get("f_pro", {})
-    phi_all, _ = sample_utility_vis(model, data, np.arange(len(data.labels)))
+    # f_vis is final here: embed every view once; u_vis trains on the training views, and its mean over a
+    # sample's views is the target of u_pro.
+    phi_views, _ = model.embed_views(data.patches, data.views)
+    phi_all = phi_views[:, 0]  # the nearest view
     tv = np.flatnonzero(data.views[tr].ravel())
-    phi_tr = model.embed_patches(data.patches[tr].reshape(-1, *data.patches.shape[2:])[tv])
+    phi_tr = phi_views[tr].reshape(-1, phi_views.shape[-1])[tv]
     r_tr = np.repeat(ranks[tr], data.views.shape[1])[tv]
     history["u_vis"] = train_utility_vis(model, phi_tr, r_tr, phi_all[va], ranks[va], cfg, rng, log)
-    _, u_target = sample_utility_vis(model, data, np.arange(len(data.labels)))
+    u = model.utility_vis(phi_views.reshape(-1, phi_views.shape[-1])).reshape(data.views.shape)
+    u_target = (u * data.views).sum(1) / np.maximum(data.views.sum(1), 1)
     phi_pro = model.embed_features(data.features)
     history["u_pro"] = train_utility_pro(model, phi_pro, u_target, tr, va, cfg, rng, log)
     model.meta.update(evaluate(model, data, tr, va, ranks, cfg, phi_all, phi_pro, u_target))
