@@ -33,6 +33,19 @@ $WB adapt "$OUT/patern-" --known "$OUT/concrete" "$OUT/grass" "$OUT/marble_rocks
   --out "$OUT/patern+" --report "$OUT/adaptation.json" --force --quiet
 
 echo
+echo "== review in rerun: the novel pebble-pavement log, PATERN⁻ and PATERN⁺ side by side"
+$WB review recordings/pebble_pavement_day.mcap --model "$OUT/patern-" --compare "$OUT/patern+" \
+  --known "$OUT/concrete" "$OUT/grass" "$OUT/marble_rocks" --out "$OUT/review.rrd" --force
+
+echo
 echo "== a fresh recording of evaluation world 2 (pebble-pavement path beside grass), at night"
 $WB simulate env2 --lighting night --duration 10 --seed 7 --out "$OUT/env2_night.mcap" --force
 $WB inspect "$OUT/env2_night.mcap"
+
+echo
+echo "== closed-loop evaluation in the simulated worlds (quick: 1 trial, shorter routes; --paper-tables alone runs the full tables)"
+$WB evaluate --paper-tables --quick --model "$OUT/patern-" --known "$OUT/concrete" "$OUT/grass" "$OUT/marble_rocks" \
+  --work "$OUT/evaluate-work" --json "$OUT/tables.json" --force --quiet
+
+echo
+echo "== done. Open the review with:  .venv/bin/rerun $OUT/review.rrd"

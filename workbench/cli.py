@@ -9,26 +9,8 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .cliutil import check_out, progress_bar
 from .errors import WorkbenchError
-
-
-def _progress(quiet: bool, total: float, unit: str, desc: str):
-    """A tqdm bar (rate and ETA) on stderr, or None when quiet."""
-    if quiet or not sys.stderr.isatty():  # in a log file a redrawn bar is noise; the summary says what happened
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit=unit, desc=desc, dynamic_ncols=True, leave=False, mininterval=0.2,
-                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} {unit} [{elapsed}<{remaining}, {rate_fmt}]")
-
-
-def _check_out(path: Path, force: bool, file: bool = False) -> None:
-    if file and path.is_dir():
-        raise WorkbenchError("is a directory; give a file name", path)
-    if path.exists() and not force:
-        raise WorkbenchError("already exists (use --force to overwrite)", path)
-    if not path.parent.exists():
-        raise WorkbenchError("output folder does not exist", path.parent)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -43,7 +25,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if not args.scenario or not args.out:
         raise WorkbenchError("simulate needs SCENARIO and --out PATH (or --list)")
     out = Path(args.out)
-    _check_out(out, args.force, file=True)
+    check_out(out, args.force, file=True)
     fmt = args.format or ("bag" if out.suffix == ".bag" else "mcap")
     if (fmt == "bag") != (out.suffix == ".bag") or out.suffix not in (".bag", ".mcap"):
         # Readers go by the suffix: a bag named .mcap (or the reverse) could not be read back.
@@ -74,7 +56,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         sim = plan(config)
     except ValueError as e:
         raise WorkbenchError(str(e)) from None
-    bar = _progress(args.quiet, sim.duration, "sim s", f"simulate {config.scenario}")
+    bar = progress_bar(args.quiet, sim.duration, "sim s", f"simulate {config.scenario}")
 
     def progress(frac: float) -> None:
         if bar is not None:
@@ -133,12 +115,12 @@ def cmd_ingest(args: argparse.Namespace) -> int:
         labels = Labels(ranges=tuple(read_label_ranges(args.labels)), path=args.labels)
     else:
         labels = Labels()
-    _check_out(Path(args.out), args.force)
+    check_out(Path(args.out), args.force)
     total = 0.0
     for path in args.recordings:  # fail fast on unreadable inputs, and size the progress bar in log seconds
         rec = open_recording(path)
         total += (rec.end_ns - rec.start_ns) / 1e9 if rec.start_ns is not None else 0.0
-    bar = _progress(args.quiet, total, "log s", "ingest")
+    bar = progress_bar(args.quiet, total, "log s", "ingest")
 
     def on_shard(rep) -> None:
         if not args.quiet:
@@ -203,7 +185,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     prefs = read_preferences(args.preferences)
     out = Path(args.out)
-    _check_out(out, args.force)
+    check_out(out, args.force)
     if args.epochs is not None and args.epochs < 1:
         raise WorkbenchError(f"--epochs must be at least 1, not {args.epochs}")
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
@@ -223,9 +205,9 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         raise WorkbenchError("adapt needs --out MODEL_PLUS (or --dry-run)")
     out = Path(args.out) if args.out else None
     if out is not None:
-        _check_out(out, args.force)
+        check_out(out, args.force)
     if args.report:
-        _check_out(Path(args.report), True)
+        check_out(Path(args.report), True)
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
     cfg = AdaptConfig(mu=args.threshold, seed=args.seed)
     plus, report = adapt(args.model, args.known, args.novel, cfg, log=log, retrain=not args.dry_run)
@@ -249,6 +231,42 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         tmp = Path(args.report).with_name(f".{Path(args.report).name}.partial")
         tmp.write_text(json.dumps(report, indent=1, default=str, allow_nan=False) + "\n")
         tmp.replace(args.report)
+    return 0
+
+
+def cmd_review(args: argparse.Namespace) -> int:
+    from .viz.review import ReviewConfig, review_recording
+
+    if bool(args.out) == bool(args.spawn):
+        raise WorkbenchError("review needs --out FILE.rrd or --spawn (one of them)")
+    source = Path(args.source)
+    if not source.exists():
+        raise WorkbenchError("no such recording or dataset", source)
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        check_out(out, args.force, file=True)
+        if out.suffix != ".rrd":
+            raise WorkbenchError("a review is written as a rerun .rrd file; give a name ending in .rrd", out)
+    models = [args.model] + ([args.compare] if args.compare else [])
+    bar = progress_bar(args.quiet, 1.0, "", "review")
+    progress = (lambda f: bar.update(f - bar.n)) if bar is not None else None
+    try:
+        if (source / "info.json").is_file():
+            from .viz.dataset_review import review_dataset
+
+            s = review_dataset(str(source), models, out, spawn=args.spawn)
+        else:
+            s = review_recording(str(source), models, out, ReviewConfig(rate_hz=args.rate), known_paths=args.known,
+                                 spawn=args.spawn, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    if not args.quiet:
+        print(s.describe())
+        for note in s.notes:
+            print(f"  note: {note}")
+    if out is not None:
+        print(f"open it with: rerun {out}")
     return 0
 
 
@@ -331,6 +349,28 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--force", action="store_true", help="overwrite --out; write it even if nothing is novel")
     a.add_argument("--quiet", action="store_true", help="no progress")
     a.set_defaults(func=cmd_adapt)
+
+    r = sub.add_parser("review", help="write a rerun review: camera, BEV cost maps, plans, latent spaces, time series",
+                       description="Review a recording frame by frame (camera, BEV, cost maps and planned "
+                                   "trajectories, utilities and novelty, latent spaces, adaptation decisions) for "
+                                   "one model or two side by side, or a dataset (patches per terrain, latent "
+                                   "spaces), as a rerun recording.")
+    r.add_argument("source", metavar="SOURCE", help="a recording (.mcap, .bag, ROS2 bag folder) or a dataset folder")
+    r.add_argument("--model", required=True, help="a model folder (PATERN⁻ or PATERN⁺)")
+    r.add_argument("--compare", metavar="MODEL_PLUS", help="a second model shown side by side (e.g. PATERN⁺)")
+    r.add_argument("--known", nargs="+", metavar="DATASET",
+                   help="known datasets for the latent spaces (default: the model's training datasets, if found)")
+    r.add_argument("--out", help="the .rrd file to write (open it with `rerun FILE.rrd`)")
+    r.add_argument("--spawn", action="store_true", help="stream to a newly spawned rerun viewer instead of a file")
+    r.add_argument("--rate", type=float, default=1.0,
+                   help="BEV, cost maps and plans per second of log (default 1; the camera is logged at its own rate)")
+    r.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    r.set_defaults(func=cmd_review)
+
+    from .evaluate.cli import add_parser as add_evaluate
+
+    add_evaluate(sub)
     return p
 
 

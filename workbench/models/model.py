@@ -149,7 +149,9 @@ def load(path: str | Path) -> PaternModel:
         raise WorkbenchError(f"model format version {meta['version']} is newer than this workbench reads ({VERSION})",
                              path)
     try:
-        arch = Architecture(**{k: tuple(v) if isinstance(v, list) else v for k, v in meta["architecture"].items()})
+        # Models written before vis_pool/vis_padding existed had padded convolutions on the full-size patch.
+        arch_meta = {"vis_pool": 1, "vis_padding": 2, **meta["architecture"]}
+        arch = Architecture(**{k: tuple(v) if isinstance(v, list) else v for k, v in arch_meta.items()})
         model = PaternModel(arch, int(meta["n_features"]), meta)
         tensors = load_file(str(path / WEIGHTS_FILE))
         for name, module in model.modules().items():

@@ -13,6 +13,12 @@ from torch.nn import functional as F
 class Architecture:
     embed_dim: int = 8  # φ_vis and φ_pro size (the paper)
     vis_channels: tuple[int, int, int] = (32, 64, 128)  # 3 conv layers of 5x5 kernels: ~260k parameters
+    # The 150 px/m BEV oversamples the camera beyond ~1.5 m (it resolves ~1 cm there), so the patch is averaged
+    # 2x2 first: no measurable loss, and a cost map 4x cheaper.
+    vis_pool: int = 2
+    # Valid (unpadded) convolutions: a tile's φ_vis is then exactly a crop of the whole BEV's feature map, so a
+    # cost map is computed fully convolutionally (plan/costmap.py). 2 = the zero-padded layers of earlier models.
+    vis_padding: int = 0
     pro_hidden: int = 16  # f_pro: n_features -> 16 -> 16 -> 8, ~4k parameters for ~210 features
     utility_hidden: int = 16  # u: 8 -> 16 -> 1
     # Embeddings on the unit sphere (as the original code): the triplet margin, and so μ, then has a fixed scale,
@@ -27,19 +33,32 @@ class VisualEncoder(nn.Module):
     def __init__(self, arch: Architecture):
         super().__init__()
         c1, c2, c3 = arch.vis_channels
-        self.convs = nn.ModuleList([nn.Conv2d(3, c1, 5, stride=2, padding=2), nn.Conv2d(c1, c2, 5, stride=2, padding=2),
-                                    nn.Conv2d(c2, c3, 5, stride=2, padding=2)])
+        pad = arch.vis_padding
+        self.convs = nn.ModuleList([nn.Conv2d(3, c1, 5, stride=2, padding=pad),
+                                    nn.Conv2d(c1, c2, 5, stride=2, padding=pad),
+                                    nn.Conv2d(c2, c3, 5, stride=2, padding=pad)])
         self.head = nn.Linear(c3, arch.embed_dim)
-        self.normalize = arch.normalize_vis
+        self.pool, self.normalize = arch.vis_pool, arch.normalize_vis
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def features(self, x: torch.Tensor, last_stride: int = 2) -> torch.Tensor:
+        """The conv trunk on an image batch (NCHW); `last_stride` > 2 samples the last layer more sparsely."""
         if x.dtype == torch.uint8:
             x = x.float() / 255.0
         x = x - 0.5
-        for conv in self.convs:
-            x = F.relu(conv(x))
-        z = self.head(x.mean(dim=(2, 3)))
+        if self.pool > 1:
+            x = F.avg_pool2d(x, self.pool)
+        for i, conv in enumerate(self.convs):
+            stride = last_stride if i == len(self.convs) - 1 else conv.stride
+            x = F.relu(F.conv2d(x, conv.weight, conv.bias, stride=stride, padding=conv.padding))
+        return x
+
+    def embed(self, pooled: torch.Tensor) -> torch.Tensor:
+        """φ_vis from trunk features averaged over space (N, C)."""
+        z = self.head(pooled)
         return F.normalize(z, dim=1) if self.normalize else z
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.embed(self.features(x).mean(dim=(2, 3)))
 
 
 class ProprioEncoder(nn.Module):

@@ -1,0 +1,64 @@
+"""Benchmark one planning step: ~500 candidate arcs rolled out and scored on the fused cost grid, against a
+per-candidate Python loop in the same run; and the cost-to-go solve the closed loop adds per step.
+
+Run: python bench/plan.py           (target: one planning step <= 10 ms for ~500 candidates)
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from workbench.plan.costtogo import CostToGo
+from workbench.plan.dwa import PlannerConfig, per_metre, plan, rollout, window
+from workbench.plan.grid import CostGrid
+
+
+def _median_ms(fn, repeats: int) -> float:
+    fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(times))
+
+
+def main() -> None:
+    cfg = PlannerConfig()
+    rng = np.random.default_rng(0)
+    grid = CostGrid.empty((-8.0, -10.0, 28.0, 10.8), 0.2, 1.0)  # an evaluation world's extent
+    grid.cost[:] = rng.uniform(0.05, 0.8, grid.cost.shape).astype(np.float32)
+    obstacles = np.array([[6.0, 4.6, 0.4], [11.0, 5.0, 0.5], [15.5, 4.5, 0.4]])
+    ctg = CostToGo(grid.cost.shape, grid.origin, grid.res)
+    blocked = np.zeros(grid.cost.shape, bool)
+    goal = (20.0, 0.0)
+    t_ctg = _median_ms(lambda: ctg.solve(per_metre(grid.cost, cfg), blocked, goal), 9)
+    pose, vel = (3.0, 1.0, 0.2), (0.8, 0.1)
+    cost_at = lambda xy: grid.lookup(xy, 1.0)  # noqa: E731
+    step = lambda: plan(pose, vel, 0.4, ctg.lookup, cost_at, cfg, obstacles)  # noqa: E731
+    n = len(step().commands)
+    t_plan = _median_ms(step, 51)
+
+    def loop_baseline():  # the same scoring, one candidate at a time
+        best, best_j = -1, np.inf
+        for i, cmd in enumerate(window(*vel, 0.4, cfg)):
+            arc = rollout(pose, cmd[None], cfg)[0]
+            if any(np.hypot(arc[:, 0] - ox, arc[:, 1] - oy).min() <= r + cfg.robot_radius for ox, oy, r in obstacles):
+                continue
+            j = float(ctg.lookup(arc[-1:, :2])[0]) + cfg.pref_weight * float(cost_at(arc[:, :2]).mean()) \
+                * cmd[0] * cfg.horizon_s
+            if j < best_j:
+                best, best_j = i, j
+        return best
+    t_loop = _median_ms(loop_baseline, 5)
+    assert loop_baseline() == step().best, "the vectorised planner must choose what the loop chooses"
+    print(f"planning step, {n} candidates x {cfg.n_points} states: {t_plan:.2f} ms median (target <= 10 ms)")
+    print(f"per-candidate loop baseline: {t_loop:.1f} ms median; speed-up {t_loop / t_plan:.0f}x (same choice)")
+    print(f"cost-to-go solve per closed-loop step ({grid.cost.shape[0]} x {grid.cost.shape[1]} cells at "
+          f"{grid.res} m): {t_ctg:.1f} ms median")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,109 @@
+"""The paper's tables: summary means, text layout with '-' for cells not run and '*' for the best, CSV."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import pytest
+
+from workbench.evaluate.metrics import TrialMetrics
+from workbench.evaluate.tables import ENVS, METHOD_NAMES, METHODS, Results, format_tables, summary, to_csv
+
+
+def _m(h: float, a: float, ok: bool = True) -> TrialMetrics:
+    return TrialMetrics(hausdorff_m=h, aligned_pct=a, reached_goal=ok, path_length_m=20.0 + h, duration_s=30.0)
+
+
+@pytest.fixture
+def results() -> Results:
+    r = Results()
+    for i, method in enumerate(METHODS):
+        for j, env in enumerate(ENVS):
+            if (method, env) == ("patern+", "1"):
+                continue  # as in the paper: env 1 has no novel terrain to adapt to
+            for k in range(2):
+                best = method.startswith("patern")
+                r.add(method, env, _m(h=(0.2 if best else 1.0 + 0.1 * i) + 0.1 * k,
+                                      a=100.0 if best else 90.0 + i + 0.2 * k, ok=k == 0 or best))
+    return r
+
+
+def _rows(text: str, title: str) -> dict[str, list[str]]:
+    """A table's rows by approach name, cells stripped."""
+    block = text.split(title, 1)[1].strip().split("\n\n")[0].splitlines()
+    rows = [[c.strip() for c in line.split("|")] for line in block if "|" in line]
+    return {r[0]: r[1:] for r in rows}
+
+
+def test_summary_keys_and_means(results):
+    s = summary(results)
+    assert set(s) == {"hausdorff_m", "aligned_pct", "reached_goal", "path_length_m", "trials"}
+    assert s["trials"] == 2
+    assert s["hausdorff_m"]["geometric"]["2-D"] == pytest.approx(1.05)
+    assert s["aligned_pct"]["rca"]["3-N"] == pytest.approx(91.1)
+    assert s["reached_goal"]["geometric"]["1"] == 0.5 and s["reached_goal"]["patern-"]["1"] == 1.0
+    assert s["path_length_m"]["geometric"]["1"] == pytest.approx(21.05)
+    assert "1" not in s["hausdorff_m"]["patern+"] and set(s["hausdorff_m"]["patern+"]) == set(ENVS[1:])
+    assert json.loads(json.dumps(s)) == s
+
+
+def test_summary_counts_the_largest_cell():
+    r = Results()
+    r.add("rca", "1", _m(1.0, 90.0))
+    for _ in range(3):
+        r.add("geometric", "2-N", _m(2.0, 80.0))
+    s = summary(r)
+    assert s["trials"] == 3 and set(s["hausdorff_m"]) == {"rca", "geometric"}
+
+
+def test_unknown_keys_rejected():
+    with pytest.raises(ValueError, match="method"):
+        Results().add("patern", "1", _m(1.0, 90.0))
+    with pytest.raises(ValueError, match="env"):
+        Results().add("rca", "2", _m(1.0, 90.0))
+
+
+def test_tables_layout(results):
+    text = format_tables(summary(results))
+    t1 = "Mean Hausdorff distance relative to a human reference trajectory (m)"
+    t2 = "Mean trajectory percentage aligned with operator preferences"
+    assert t1 in text and t2 in text and "Goal reached (fraction of trials)" in text
+    header = next(line for line in text.splitlines() if line.startswith("Approach"))
+    assert " ".join(header.split()) == "Approach | 1 | 2-D | 2-N | 3-D | 3-N"
+    hd = _rows(text, t1)
+    assert list(hd) == ["Approach"] + [METHOD_NAMES[m] for m in METHODS]
+    assert hd["PATERN⁺"][0] == "-" and hd["PATERN⁻"][0] == "0.25*"
+    assert hd["Geometric-Only"][1] == "1.05"
+    # Ties all starred: both PATERN variants share the best Hausdorff and 100% in envs 2 and 3.
+    assert hd["PATERN⁺"][1:] == ["0.25*"] * 4 and hd["PATERN⁻"][1:] == ["0.25*"] * 4
+    al = _rows(text, t2)
+    assert al["PATERN⁺"] == ["-"] + ["100%*"] * 4
+    assert al["RCA"][0] == "91.1%" and al["PATERN⁻"][0] == "100%*"
+    goal = _rows(text, "Goal reached (fraction of trials)")
+    assert goal["Geometric-Only"][0] == "0.50" and goal["PATERN⁻"][0] == "1.00*"
+    widths = {len(line) for line in text.splitlines() if line.startswith("Approach")}
+    assert len(widths) <= 3  # columns padded to a common width within each table
+
+
+def test_tables_only_show_methods_run():
+    r = Results()
+    r.add("rca", "3-D", _m(0.7, 94.06))
+    text = format_tables(summary(r))
+    rows = _rows(text, "Mean trajectory percentage aligned with operator preferences")
+    assert list(rows) == ["Approach", "RCA"] and rows["RCA"] == ["-", "-", "-", "94.1%*", "-"]
+
+
+def test_csv_round_trip(results):
+    rows = list(csv.DictReader(io.StringIO(to_csv(results))))
+    assert len(rows) == 2 * (len(METHODS) * len(ENVS) - 1)
+    assert list(rows[0]) == ["method", "env", "trial", "hausdorff_m", "aligned_pct", "reached_goal",
+                             "path_length_m", "duration_s"]
+    assert [(r["method"], r["env"], r["trial"]) for r in rows[:3]] == [("geometric", "1", "0"),
+                                                                      ("geometric", "1", "1"),
+                                                                      ("geometric", "2-D", "0")]
+    first = rows[1]
+    assert float(first["hausdorff_m"]) == 1.1 and float(first["aligned_pct"]) == 90.2
+    assert first["reached_goal"] == "False" and float(first["duration_s"]) == 30.0
+    assert to_csv(results) == to_csv(results)

@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+import torch
+
+from workbench.models.model import PaternModel, load
+from workbench.models.networks import Architecture
+from workbench.plan.costmap import CostMapConfig, cost_map, cost_map_per_tile, extract_tiles, tile_valid_fraction
+
+from .conftest import to_world
+
+
+@pytest.mark.parametrize("arch", [Architecture(), Architecture(vis_pool=1, vis_padding=2)],
+                         ids=["fully-convolutional", "padded (per-tile path)"])
+def test_fast_cost_map_equals_the_per_tile_reference(env1_frame, arch):
+    torch.manual_seed(1)
+    model = PaternModel(arch, 10, {})
+    fast = cost_map(model, env1_frame.bev, env1_frame.proj)
+    ref = cost_map_per_tile(model, env1_frame.bev, env1_frame.proj)
+    assert fast.cost.shape == (22, 45)
+    assert np.abs(fast.cost - ref.cost).max() <= 1e-4
+    assert np.abs(fast.phi - ref.phi).max() <= 1e-4
+
+
+def test_tiles_are_the_models_patches_and_unseen_tiles_cost_unknown(env1_frame, trained_model):
+    model, cfg = load(trained_model), CostMapConfig()
+    cm = cost_map(model, env1_frame.bev, env1_frame.proj, cfg)
+    tiles = extract_tiles(env1_frame.bev, cfg).reshape(22, 45, 64, 64, 3)
+    r, c = np.argwhere(cm.valid)[len(np.argwhere(cm.valid)) // 2]
+    assert cm.cost[r, c] == pytest.approx(float(model.cost(tiles[r, c][None])[0]), abs=1e-5)
+    frac = tile_valid_fraction(env1_frame.proj.valid, cfg)
+    assert np.array_equal(cm.valid, frac >= 0.5)
+    assert (cm.cost[~cm.valid] == cfg.unknown_cost).all() and np.isnan(cm.utility[~cm.valid]).all()
+    assert 300 < cm.valid.sum() < 500
+
+
+def test_cost_map_follows_the_operators_ranking(env1_frame, trained_model):
+    """Whole tiles over concrete cost less than over grass, which cost less than over marble rocks."""
+    fr, model = env1_frame, load(trained_model)
+    cm = cost_map(model, fr.bev, fr.proj)
+    fwd, left = np.meshgrid(cm.forward, cm.left, indexing="ij")
+    pure = np.ones(cm.cost.shape, bool)
+    centre = None
+    for df in (-0.18, 0, 0.18):
+        for dl in (-0.18, 0, 0.18):
+            lab = fr.sim.world.label_at(*to_world(fr.pose, fwd + df, left + dl))
+            centre = lab if centre is None else centre
+            pure &= lab == centre
+    whole = cm.coverage > 0.98
+    med = {t: np.median(cm.cost[whole & pure & (centre == i)]) for i, t in enumerate(fr.sim.world.terrains)
+           if (whole & pure & (centre == i)).sum() >= 3}
+    assert set(med) == {"concrete", "grass", "marble_rocks"}
+    assert med["concrete"] < med["grass"] < med["marble_rocks"]

@@ -1,0 +1,37 @@
+import numpy as np
+
+from workbench.plan.costtogo import UNREACHABLE, CostToGo
+
+
+def _grid(n=61, step=0.2):
+    xs = np.arange(n) * step
+    gx, gy = np.meshgrid(xs, xs)
+    return CostToGo((n, n), (0.0, 0.0), step), gx, gy
+
+
+def test_uniform_cost_gives_the_distance_to_the_goal():
+    ctg, gx, gy = _grid()
+    field = ctg.solve(np.ones(ctg.shape), np.zeros(ctg.shape, bool), (6.0, 6.0))
+    d = np.hypot(gx - 6.0, gy - 6.0)
+    assert field[30, 30] == 0
+    assert np.abs(field / np.maximum(d, 1e-9) - 1)[d > 1].max() < 0.03  # 16-connectivity: within 3 %
+
+
+def test_walls_are_walked_around_and_enclosed_cells_are_unreachable():
+    ctg, gx, gy = _grid()
+    blocked = (np.abs(gx - 3.0) < 0.15) & (gy < 10.0)  # a wall across most of the grid
+    field = ctg.solve(np.ones(ctg.shape), blocked, (6.0, 1.0))
+    start = ctg.lookup(np.array([[0.0, 1.0]]))[0]
+    assert start > 2 * 6.0  # the way round the end of the wall, not through it
+    ring = (np.abs(np.hypot(gx - 10, gy - 10) - 1.0) < 0.25)
+    field = ctg.solve(np.ones(ctg.shape), ring, (1.0, 1.0))
+    assert ctg.lookup(np.array([[10.0, 10.0]]))[0] == UNREACHABLE
+
+
+def test_cheap_ground_is_preferred_over_a_shorter_expensive_line():
+    ctg, gx, gy = _grid()
+    cost = np.full(ctg.shape, 5.0)
+    cost[gy > 9.0] = 1.0  # a cheap strip along the top
+    ctg.solve(cost, np.zeros(ctg.shape, bool), (12.0, 9.6))
+    # From the strip's far end the strip wins over the straight expensive diagonal.
+    assert ctg.lookup(np.array([[0.0, 9.6]]))[0] < 5.0 * 12.0 * 0.5

@@ -1,0 +1,1 @@
+"""Closed-loop evaluation in the simulated worlds: reference paths, metrics, the paper's tables."""

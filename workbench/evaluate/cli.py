@@ -1,0 +1,133 @@
+"""The `workbench evaluate` subcommand: argument parsing and output files around `evaluate.run.evaluate`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from ..cliutil import check_out, progress_bar
+from ..errors import WorkbenchError
+from .tables import ENVS, METHODS
+
+
+def add_parser(sub) -> None:
+    e = sub.add_parser("evaluate", help="closed-loop planning in the simulated worlds: the paper's Tables I and II",
+                       description="Drive each method closed loop (camera frame -> BEV cost map -> DWA plan -> "
+                                   "step) in the simulated evaluation worlds and score it against the human "
+                                   "reference path: mean Hausdorff distance (Table I) and preference-aligned "
+                                   "percentage (Table II).")
+    e.add_argument("--model", required=True, help="the PATERN⁻ model folder")
+    e.add_argument("--known", nargs="+", required=True, metavar="DATASET",
+                   help="the labeled known-terrain datasets it was trained on (for PATERN⁺ and the baselines)")
+    e.add_argument("--env", action="append", metavar="ENV",
+                   help=f"environment: {', '.join(ENVS)}, or 1/2/3 with --lighting (repeatable)")
+    e.add_argument("--lighting", choices=("day", "night"), help="lighting for --env 2 or 3 (default day)")
+    e.add_argument("--methods", default=",".join(METHODS), help=f"comma-separated, of {', '.join(METHODS)}")
+    e.add_argument("--trials", type=int, help="trials per method and environment (default 5; --quick: 1)")
+    e.add_argument("--paper-tables", action="store_true", help="every environment and method: the full tables")
+    e.add_argument("--quick", action="store_true",
+                   help="reduced run for CI: 1 trial, routes cut to 3/4, one shared PATERN⁺, short recordings")
+    e.add_argument("--work", default="out/evaluate-work",
+                   help="folder for the recordings, datasets and models evaluation builds (reused when unchanged)")
+    e.add_argument("--json", help="write the summary, every trial and the provenance as JSON")
+    e.add_argument("--csv", help="write one row per trial as CSV")
+    e.add_argument("--rrd", help="log every trial (frames, cost maps, plans, reference) to a rerun .rrd file")
+    e.add_argument("--seed", type=int, default=0, help="trial seeds derive from it")
+    e.add_argument("--force", action="store_true", help="overwrite --json, --csv and --rrd")
+    e.add_argument("--quiet", action="store_true", help="no progress")
+    e.set_defaults(func=cmd_evaluate)
+
+
+def _envs(args: argparse.Namespace) -> list[str]:
+    from .worlds import env_key
+
+    if args.paper_tables or not args.env:
+        if args.env and args.paper_tables:
+            raise WorkbenchError("--paper-tables runs every environment; drop --env")
+        return list(ENVS)
+    try:
+        keys = [env_key(e, args.lighting) for e in args.env]
+    except ValueError as err:
+        raise WorkbenchError(str(err)) from None
+    return list(dict.fromkeys(keys))
+
+
+def _write(path: str, text: str) -> None:
+    tmp = Path(path).with_name(f".{Path(path).name}.partial-{os.getpid()}")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from .run import EvaluateConfig, evaluate, quick
+    from .tables import format_tables, summary, to_csv
+
+    envs = _envs(args)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    bad = [m for m in methods if m not in METHODS]
+    if bad or not methods:
+        raise WorkbenchError(f"unknown method(s) {', '.join(bad) or '(none given)'}; choose from {', '.join(METHODS)}")
+    if args.paper_tables and args.methods != ",".join(METHODS):
+        raise WorkbenchError("--paper-tables runs every method; drop --methods")
+    for opt, suffix in (("json", ".json"), ("csv", ".csv"), ("rrd", ".rrd")):
+        path = getattr(args, opt)
+        if path:
+            check_out(Path(path), args.force, file=True)
+            if not path.endswith(suffix):
+                raise WorkbenchError(f"--{opt} needs a file name ending in {suffix}", path)
+    for p in [args.model, *args.known]:
+        if not Path(p).exists():
+            raise WorkbenchError("no such model or dataset", p)
+    cfg = EvaluateConfig(seed=args.seed)
+    cfg = quick(cfg) if args.quick else cfg
+    if args.trials is not None:
+        cfg = replace(cfg, trials=args.trials)
+    try:
+        cfg.validate()
+    except ValueError as err:
+        raise WorkbenchError(str(err)) from None
+    recorder = None
+    if args.rrd:
+        from ..viz.trials import TrialRecorder
+
+        recorder = TrialRecorder(args.rrd)
+    log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    bar = progress_bar(args.quiet, 1, "trials", "evaluate")
+
+    def progress(done: int, total: int) -> None:
+        if bar is not None:
+            bar.total = total
+            bar.update(done - bar.n)
+        elif log is not None:
+            log(f"trial {done}/{total}")
+    try:
+        results, provenance = evaluate(envs, methods, args.model, args.known, Path(args.work), cfg, log=log,
+                                       progress=progress, recorder=recorder)
+    except BaseException as err:
+        if recorder is not None:
+            recorder.abort()  # no half-written review of a run that did not finish
+        if isinstance(err, ValueError):
+            raise WorkbenchError(str(err)) from None
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    if recorder is not None:
+        recorder.close()
+    s = summary(results)
+    print(format_tables(s))
+    if args.json:
+        trials = [{"method": m, "env": e, "trial": k, **vars(t)} for (m, e) in results.cells()
+                  for k, t in enumerate(results.trials[(m, e)])]
+        _write(args.json, json.dumps({**s, "per_trial": trials, "quick": args.quick, "provenance": provenance},
+                                     indent=1, default=str, allow_nan=False) + "\n")
+    if args.csv:
+        _write(args.csv, to_csv(results))
+    for opt in ("json", "csv", "rrd"):
+        if getattr(args, opt):
+            print(f"wrote {getattr(args, opt)}")
+    return 0

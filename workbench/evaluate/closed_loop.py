@@ -1,0 +1,126 @@
+"""One closed-loop trial in a simulated world: render the camera frame at the current pose, build the cost map,
+fuse it into the world cost grid, plan, execute a short step, repeat until the goal or a timeout."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import cv2
+import numpy as np
+
+from ..geometry import planar_pose
+from ..models.model import PaternModel
+from ..plan.bev import BevConfig, BevProjector
+from ..plan.costmap import CostMapConfig, cost_map, tile_valid_fraction
+from ..plan.costtogo import CostToGo
+from ..plan.dwa import Plan, PlannerConfig, per_metre, plan, rollout
+from ..plan.grid import CostGrid
+from ..sim.camera import CameraRig, Lighting, Renderer
+from ..sim.world import World
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    control_dt: float = 0.4  # s between planning steps; each step sees a new camera frame
+    goal_tolerance_m: float = 0.6  # the goal is reached within this distance
+    timeout_factor: float = 3.0  # give up after this many times the straight-line time at full speed...
+    timeout_extra_s: float = 20.0  # ...plus this, s
+    start_jitter_m: float = 0.15  # trials start this far (s.d.) from the scenario's start, m
+    start_jitter_yaw: float = 0.1  # and this far in heading (s.d.), rad
+    grid_res_m: float = 0.2  # world cost grid and cost-to-go cell, m (about the tile stride, 0.21 m)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    bev: BevConfig = field(default_factory=BevConfig)
+    costmap: CostMapConfig = field(default_factory=CostMapConfig)
+
+
+@dataclass
+class Trial:
+    path: np.ndarray  # (T, 2) executed positions, world m, one per control step (start included)
+    yaw: np.ndarray  # (T,)
+    reached_goal: bool
+    duration_s: float  # simulated time until the goal or the timeout
+
+
+class StepRecorder(Protocol):
+    """What `run_trial` tells a viewer about each step (workbench.viz.trials.TrialRecorder implements it)."""
+
+    def step(self, method: str, env: str, trial: int, step: int, t: float, frame_bgr, bev_rgb, cmap, plan: Plan,
+             pose: tuple[float, float, float], path: np.ndarray) -> None: ...
+
+
+def world_bounds(world: World) -> tuple[float, float, float, float]:
+    h, w = world.labels.shape
+    x0, y0 = world.origin
+    return x0, y0, x0 + (w - 1) * world.res, y0 + (h - 1) * world.res
+
+
+def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float, float], model: PaternModel | None,
+              rig: CameraRig, light: Lighting, body_height: float, seed: int, cfg: LoopConfig = LoopConfig(),
+              recorder: StepRecorder | None = None, label: tuple[str, str, int] = ("", "", 0)) -> Trial:
+    """Drive from `start` (jittered by `seed`) to `goal`; `model` None is the geometric planner (J_P = 0)."""
+    rng = np.random.default_rng(seed)
+    x = start[0] + rng.normal(0, cfg.start_jitter_m)
+    y = start[1] + rng.normal(0, cfg.start_jitter_m)
+    yaw = start[2] + rng.normal(0, cfg.start_jitter_yaw)
+    straight = float(np.hypot(goal[0] - x, goal[1] - y))
+    t_max = cfg.timeout_factor * straight / cfg.planner.v_max + cfg.timeout_extra_s
+    n_max = int(np.ceil(t_max / cfg.control_dt))
+    xmin, ymin, xmax, ymax = world_bounds(world)
+    margin = cfg.planner.robot_radius
+    inside = lambda xy: ((xy[..., 0] > xmin + margin) & (xy[..., 0] < xmax - margin)  # noqa: E731
+                         & (xy[..., 1] > ymin + margin) & (xy[..., 1] < ymax - margin))
+    obstacles = np.asarray(world.obstacles, float).reshape(-1, 3)
+    grid = CostGrid.empty((xmin, ymin, xmax, ymax), cfg.grid_res_m, cfg.costmap.unknown_cost)
+    ctg = CostToGo(grid.cost.shape, grid.origin, grid.res)
+    gx, gy = np.meshgrid(grid.origin[0] + grid.res * np.arange(grid.cost.shape[1]),
+                         grid.origin[1] + grid.res * np.arange(grid.cost.shape[0]))
+    blocked = np.zeros(grid.cost.shape, bool)
+    for ox, oy, r in obstacles:
+        blocked |= np.hypot(gx - ox, gy - oy) <= r + cfg.planner.robot_radius
+    renderer = proj = frac = None
+    if model is None:  # nothing is learned or seen: the geometric cost-to-go never changes
+        ctg.solve(np.full(grid.cost.shape, per_metre(0.0, cfg.planner)), blocked, goal)
+    else:
+        renderer = Renderer(world, rig, light, body_height, np.arange(n_max + 1) * cfg.control_dt, rng)
+        proj = BevProjector(rig.camera(), planar_pose(0, 0, 0, body_height) @ rig.t_body_optical(body_height),
+                            cfg.bev)
+        frac = tile_valid_fraction(proj.valid, cfg.costmap)
+        unknown = cfg.costmap.unknown_cost
+    v = w = 0.0
+    path, yaws = [(x, y)], [yaw]
+    reached = False
+    k = 0
+    for k in range(n_max):
+        frame = bev = cmap = None
+        if model is not None:
+            frame = renderer.render(k, x, y, yaw, v)
+            # Through JPEG as the recordings are: the model was trained on decoded frames.
+            frame = cv2.imdecode(np.frombuffer(renderer.encode(frame), np.uint8), cv2.IMREAD_COLOR)
+            bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
+            cmap = cost_map(model, bev, proj, cfg.costmap, frac)
+            grid.update(cmap, x, y, yaw)
+            ctg.solve(per_metre(grid.cost, cfg.planner), blocked, goal)
+        cost_at = None if model is None else (lambda xy: grid.lookup(xy, unknown))
+        p = plan((x, y, yaw), (v, w), cfg.control_dt, ctg.lookup, cost_at, cfg.planner, obstacles, inside)
+        if recorder is not None:
+            recorder.step(label[0], label[1], label[2], k, k * cfg.control_dt, frame, bev, cmap, p, (x, y, yaw),
+                          np.asarray(path))
+        v, w = p.command
+        if p.best < 0:  # boxed in: turn on the spot toward the goal
+            v, w = 0.0, float(np.sign(np.angle(np.exp(1j * (np.arctan2(goal[1] - y, goal[0] - x) - yaw)))) or 1.0) \
+                * cfg.planner.w_max
+        step = rollout((x, y, yaw), np.array([[v, w]]), _one_step(cfg))[0, -1]
+        x, y, yaw = (float(s) for s in step)
+        path.append((x, y))
+        yaws.append(yaw)
+        if np.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_tolerance_m:
+            reached = True
+            break
+    return Trial(np.asarray(path), np.asarray(yaws), reached, (k + 1) * cfg.control_dt)
+
+
+def _one_step(cfg: LoopConfig) -> PlannerConfig:
+    from dataclasses import replace
+
+    return replace(cfg.planner, horizon_s=cfg.control_dt, n_points=2)

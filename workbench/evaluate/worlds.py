@@ -1,0 +1,65 @@
+"""The evaluation environments of the paper's tables (1, 2-D, 2-N, 3-D, 3-N) as simulated worlds, the operator's
+true ranking over every terrain in them, and the human reference path through each."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..models.preferences import Preferences
+from ..sim.simulate import SimConfig, Simulation, plan
+from .reference import ReferenceConfig, reference_path
+
+ENV_SCENARIOS = {"1": ("env1", "day"), "2-D": ("env2", "day"), "2-N": ("env2", "night"), "3-D": ("env3", "day"),
+                 "3-N": ("env3", "night")}
+# The operator's ranking over every simulated terrain (the ground truth the reference, the metrics and the
+# fully supervised baseline use): pebble pavement is as good as concrete, bushes as bad as marble rocks.
+OPERATOR_TRUTH = Preferences((("concrete", "pebble_pavement"), ("grass",), ("marble_rocks", "bush"), ("mud",)))
+
+
+def env_key(env: str, lighting: str | None = None) -> str:
+    """'2', 'env2' or '2-N' (with `lighting` day|night) -> a table column key."""
+    e = env.removeprefix("env").upper()
+    if e in ENV_SCENARIOS:
+        if lighting and ENV_SCENARIOS[e][1] != lighting:
+            raise ValueError(f"--env {env} is already {ENV_SCENARIOS[e][1]}; drop --lighting {lighting}")
+        return e
+    key = e if e == "1" else f"{e}-{(lighting or 'day')[0].upper()}"
+    if key not in ENV_SCENARIOS:
+        raise ValueError(f"unknown environment {env!r}{f' at {lighting}' if lighting else ''}; "
+                         f"choose one of {', '.join(ENV_SCENARIOS)} (or 1, 2, 3 with --lighting day|night)")
+    return key
+
+
+@dataclass
+class EvalWorld:
+    key: str  # table column: 1, 2-D, ...
+    lighting: str
+    sim: Simulation  # world, rig and robot the trials run in (the scenario's recorded walk is not used)
+    start: tuple[float, float, float]  # x, y, yaw: at the route's start, facing along it
+    goal: tuple[float, float]
+    reference: np.ndarray  # (N, 2) the human reference path
+    rank: dict[str, int]  # the operator's true rank of each terrain
+
+
+def build(key: str, world_seed: int = 0, truth: Preferences = OPERATOR_TRUTH, route_fraction: float = 1.0,
+          reference: ReferenceConfig = ReferenceConfig()) -> EvalWorld:
+    """The world of one environment. `route_fraction` < 1 puts the goal that far along the scenario's route
+    (the quick run's shorter routes)."""
+    scenario, lighting = ENV_SCENARIOS[key]
+    sim = plan(SimConfig(scenario, seed=world_seed, lighting=lighting))
+    sc = sim.scenario
+    route = np.asarray(sc.route, float)
+    heading = float(np.arctan2(*(route[1] - route[0])[::-1]))
+    start = (float(sc.start[0]), float(sc.start[1]), heading)  # set down on the path, facing along it
+    goal = tuple(float(g) for g in sc.goal) if route_fraction >= 1 else _along(route, route_fraction)
+    rank = truth.rank
+    return EvalWorld(key, lighting, sim, start, goal, reference_path(sim.world, start[:2], goal, rank, reference),
+                     rank)
+
+
+def _along(route: np.ndarray, fraction: float) -> tuple[float, float]:
+    seg = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))])
+    s = fraction * seg[-1]
+    return float(np.interp(s, seg, route[:, 0])), float(np.interp(s, seg, route[:, 1]))

@@ -1,0 +1,75 @@
+"""The bird's-eye view of one camera frame: the ground ahead of the robot resampled at 150 px/m, robot at the
+bottom centre (the original code's geometry), through the homography that camera_info and the mount give."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..geometry import PinholeCamera, ground_to_image
+
+
+@dataclass(frozen=True)
+class BevConfig:
+    px_per_m: float = 150.0  # resolution, px/m (the original code; the patches' scale)
+    height_px: int = 749  # rows: ~5 m ahead of the robot (the original code)
+    width_px: int = 1476  # columns: ~9.8 m across, centred on the robot's heading (the original code)
+    max_range_m: float = 5.0  # ground farther from the robot than this is left empty: too coarse to judge
+
+    def validate(self) -> None:
+        if not (self.px_per_m > 0 and self.height_px >= 64 and self.width_px >= 64 and self.max_range_m > 0):
+            raise ValueError("BEV px_per_m and max_range_m must be positive and the image at least 64x64 px")
+
+
+class BevProjector:
+    """Warps frames of one camera into the BEV; the valid-pixel mask is fixed by the calibration."""
+
+    def __init__(self, camera: PinholeCamera, t_ground_cam: np.ndarray, cfg: BevConfig = BevConfig(),
+                 undistort: tuple[np.ndarray, np.ndarray] | None = None):
+        """`t_ground_cam`: the camera's optical frame in the robot's ground frame (origin on the ground under
+        the body, x forward, z up); `undistort`: cv2 remap tables when the lens has distortion."""
+        cfg.validate()
+        self.camera, self.cfg, self.undistort = camera, cfg, undistort
+        s = 1.0 / cfg.px_per_m
+        # BEV pixel (col, row, 1) -> ground (forward, left, 1): row 0 is the far edge, column 0 the robot's left.
+        self.bev_to_ground = np.array([[0.0, -s, (cfg.height_px - 0.5) * s],
+                                       [-s, 0.0, (cfg.width_px - 1) / 2.0 * s],
+                                       [0.0, 0.0, 1.0]])
+        self.bev_to_image = ground_to_image(camera, t_ground_cam) @ self.bev_to_ground
+        self.valid, near = self._valid_mask()
+        self._mask = near.astype(np.uint8)
+
+    def _valid_mask(self) -> np.ndarray:
+        h, w = self.cfg.height_px, self.cfg.width_px
+        cols, rows = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+        p = np.stack([cols, rows, np.ones_like(cols)], -1) @ self.bev_to_image.T
+        front = p[..., 2] > 1e-9  # in front of the camera, not its mirror image behind it
+        z = np.where(front, p[..., 2], 1.0)
+        u, v = p[..., 0] / z, p[..., 1] / z
+        inside = front & (u >= 0) & (u <= self.camera.width - 1) & (v >= 0) & (v <= self.camera.height - 1)
+        fwd, left = self.ground(rows, cols)
+        near = front & (np.hypot(fwd, left) <= self.cfg.max_range_m)
+        return inside & near, near
+
+    def ground(self, rows, cols) -> tuple[np.ndarray, np.ndarray]:
+        """(forward, left) metres in the robot's ground frame of BEV pixel coordinates."""
+        a = self.bev_to_ground
+        cols, rows = np.asarray(cols, float), np.asarray(rows, float)
+        return a[0, 1] * rows + a[0, 2], a[1, 0] * cols + a[1, 2]
+
+    def pixel(self, forward, left) -> tuple[np.ndarray, np.ndarray]:
+        """BEV (col, row) of ground points given in the robot's frame: the inverse of `ground`."""
+        a = self.bev_to_ground
+        return (np.asarray(left, float) - a[1, 2]) / a[1, 0], (np.asarray(forward, float) - a[0, 2]) / a[0, 1]
+
+    def project(self, image: np.ndarray) -> np.ndarray:
+        """The BEV of one frame (same channel order as `image`). Ground beside the field of view repeats the
+        image's edge rather than going black: a partly seen tile then keeps its colours, which black would
+        push far from anything the model was trained on; beyond `max_range_m` the BEV is black."""
+        if self.undistort is not None:
+            image = cv2.remap(image, *self.undistort, cv2.INTER_LINEAR)
+        bev = cv2.warpPerspective(image, self.bev_to_image, (self.cfg.width_px, self.cfg.height_px),
+                                  flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT_101)
+        return cv2.bitwise_and(bev, bev, mask=self._mask)

@@ -1,0 +1,125 @@
+"""Cost maps: the BEV tiled into 64-px patches at a stride, each through f_vis and u_vis, cost exp(-u_vis).
+
+With valid convolutions a tile's features are a crop of the whole BEV's feature map, so the map is computed in
+one fully convolutional pass; `cost_map_per_tile` is the straightforward reference it must equal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import torch
+
+from ..models.model import PaternModel
+from .bev import BevProjector
+
+
+@dataclass(frozen=True)
+class CostMapConfig:
+    tile_px: int = 64  # tile side, px: the patch size the model was trained on (the paper)
+    stride_px: int = 32  # tile spacing, px (half a tile: the paper's BEV gives 22 x 45 tiles)
+    min_valid: float = 0.5  # a tile with less of its pixels seen is unknown (the original planner)
+    unknown_cost: float = 1.0  # cost of unknown ground: exp(-u) at u = 0, the worst a softplus utility gives
+
+    def validate(self) -> None:
+        if not (self.tile_px > 0 and 0 < self.stride_px and 0 < self.min_valid <= 1 and self.unknown_cost >= 0):
+            raise ValueError("cost map tile_px and stride_px must be positive, min_valid in (0, 1]")
+
+
+@dataclass
+class CostMap:
+    cost: np.ndarray  # (R, C) float32 exp(-u_vis) per tile; unknown_cost where not valid
+    utility: np.ndarray  # (R, C) float32 u_vis per tile; NaN where not valid
+    phi: np.ndarray  # (R, C, 8) float32 φ_vis per tile (computed for every tile)
+    valid: np.ndarray  # (R, C) bool: enough of the tile was seen
+    coverage: np.ndarray  # (R, C) float32 fraction of each tile's pixels that were seen
+    forward: np.ndarray  # (R,) tile-centre distance ahead of the robot, m
+    left: np.ndarray  # (C,) tile-centre offset to the robot's left, m
+    stride_m: float  # tile spacing, m
+
+    def lookup(self, forward: np.ndarray, left: np.ndarray, unknown: float) -> np.ndarray:
+        """Cost at robot-frame points from the nearest tile centre; `unknown` off the map."""
+        r = np.rint((self.forward[0] - np.asarray(forward)) / self.stride_m).astype(int)
+        c = np.rint((self.left[0] - np.asarray(left)) / self.stride_m).astype(int)
+        inside = (r >= 0) & (r < self.cost.shape[0]) & (c >= 0) & (c < self.cost.shape[1])
+        out = np.full(np.shape(r), unknown, np.float32)
+        out[inside] = self.cost[r[inside], c[inside]]
+        return out
+
+
+def tile_grid(shape: tuple[int, int], cfg: CostMapConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Top-left row and column offsets of the tiles that fit in a BEV of `shape`."""
+    h, w = shape
+    return np.arange(0, h - cfg.tile_px + 1, cfg.stride_px), np.arange(0, w - cfg.tile_px + 1, cfg.stride_px)
+
+
+def tile_valid_fraction(valid_px: np.ndarray, cfg: CostMapConfig) -> np.ndarray:
+    rows, cols = tile_grid(valid_px.shape, cfg)
+    ii = cv2.integral(valid_px.astype(np.uint8))
+    t = cfg.tile_px
+    s = ii[rows[:, None] + t, cols[None] + t] - ii[rows[:, None], cols[None] + t] \
+        - ii[rows[:, None] + t, cols[None]] + ii[rows[:, None], cols[None]]
+    return s / float(t * t)
+
+
+def _fully_convolutional(model: PaternModel, cfg: CostMapConfig) -> int | None:
+    """The last conv layer's stride over the whole BEV that lands on the tile grid, or None if the model's
+    trunk does not allow an exact fully convolutional pass (padding, or a stride off the feature grid)."""
+    f = model.f_vis
+    if model.arch.vis_padding != 0 or cfg.tile_px != 64:
+        return None
+    step = f.pool * 4  # input pixels per feature of the second conv layer
+    if cfg.stride_px % step:
+        return None
+    with torch.no_grad():
+        out = f.features(torch.zeros(1, 3, cfg.tile_px, cfg.tile_px, dtype=torch.uint8))
+    return cfg.stride_px // step if out.shape[-2:] == (1, 1) else None
+
+
+@torch.no_grad()
+def _phi_fully_convolutional(model: PaternModel, bev: np.ndarray, last_stride: int, n: tuple[int, int]) -> np.ndarray:
+    x = torch.from_numpy(np.ascontiguousarray(bev)).permute(2, 0, 1)[None]
+    feats = model.f_vis.features(x, last_stride=last_stride)[0, :, : n[0], : n[1]]
+    return model.f_vis.embed(feats.permute(1, 2, 0).reshape(-1, feats.shape[0])).numpy().reshape(*n, -1)
+
+
+def extract_tiles(bev: np.ndarray, cfg: CostMapConfig) -> np.ndarray:
+    """Every tile of the grid, (R * C, tile, tile, 3), in row-major order."""
+    rows, cols = tile_grid(bev.shape[:2], cfg)
+    t = cfg.tile_px
+    return np.stack([bev[r:r + t, c:c + t] for r in rows for c in cols])
+
+
+def _assemble(model: PaternModel, phi: np.ndarray, frac: np.ndarray, proj: BevProjector,
+              cfg: CostMapConfig) -> CostMap:
+    rows, cols = tile_grid(proj.valid.shape, cfg)
+    u = model.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(frac.shape).astype(np.float32)
+    valid = frac >= cfg.min_valid
+    half = (cfg.tile_px - 1) / 2.0
+    forward, _ = proj.ground(rows + half, np.zeros_like(rows))
+    _, left = proj.ground(np.zeros_like(cols), cols + half)
+    return CostMap(cost=np.where(valid, np.exp(-u), cfg.unknown_cost).astype(np.float32),
+                   utility=np.where(valid, u, np.nan).astype(np.float32), phi=phi.astype(np.float32), valid=valid,
+                   coverage=frac.astype(np.float32), forward=forward, left=left, stride_m=cfg.stride_px / proj.cfg.px_per_m)
+
+
+def cost_map(model: PaternModel, bev: np.ndarray, proj: BevProjector, cfg: CostMapConfig = CostMapConfig(),
+             frac: np.ndarray | None = None) -> CostMap:
+    """The cost map of one RGB BEV made by `proj`; `frac` caches `tile_valid_fraction(proj.valid)`."""
+    frac = tile_valid_fraction(proj.valid, cfg) if frac is None else frac
+    last = _fully_convolutional(model, cfg)
+    if last is None:
+        phi = model.embed_patches(extract_tiles(bev, cfg)).reshape(*frac.shape, -1)
+    else:
+        phi = _phi_fully_convolutional(model, bev, last, frac.shape)
+    return _assemble(model, phi, frac, proj, cfg)
+
+
+def cost_map_per_tile(model: PaternModel, bev: np.ndarray, proj: BevProjector,
+                      cfg: CostMapConfig = CostMapConfig()) -> CostMap:
+    """The reference: every tile cut out and embedded on its own, as the training patches are."""
+    frac = tile_valid_fraction(proj.valid, cfg)
+    phi = model.embed_patches(extract_tiles(bev, cfg)).reshape(*frac.shape, -1)
+    return _assemble(model, phi, frac, proj, cfg)

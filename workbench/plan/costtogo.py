@@ -1,0 +1,78 @@
+"""Cost-to-go over a grid: Dijkstra from the goal across per-metre costs, the global half of the planner (DWA
+arcs are scored by their own cost plus the cost-to-go from where they end) and the search under the reference."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+UNREACHABLE = 1e6  # cost-to-go of cells cut off from the goal: finite, so that interpolation stays defined
+
+
+def neighbour_pairs(ny: int, nx: int, connectivity: int = 16) -> tuple[np.ndarray, ...]:
+    """Undirected edges between the cells of an ny x nx grid (row-major ids): (src, dst, length in cells, via),
+    via (E, 2) the cells an edge sweeps past, so that no edge slips between or over blocked cells (a knight
+    move would jump a one-cell wall). 16-connectivity adds knight moves, for headings between the compass
+    directions."""
+    if connectivity not in (8, 16):
+        raise ValueError(f"connectivity must be 8 or 16, not {connectivity}")
+    # (dy, dx) and the two cells each move sweeps past; half the moves: the rest are the same edges reversed.
+    moves = {(0, 1): ((0, 0), (0, 1)), (1, 0): ((0, 0), (1, 0)), (1, 1): ((0, 1), (1, 0)),
+             (1, -1): ((0, -1), (1, 0))}
+    if connectivity == 16:
+        moves.update({(1, 2): ((0, 1), (1, 1)), (2, 1): ((1, 0), (1, 1)), (1, -2): ((0, -1), (1, -1)),
+                      (2, -1): ((1, 0), (1, -1))})
+    rows, cols = np.mgrid[0:ny, 0:nx]
+    src, dst, length, via = [], [], [], []
+    for (dy, dx), sweep in moves.items():
+        ok = (rows + dy < ny) & (cols + dx >= 0) & (cols + dx < nx)
+        r, c = rows[ok], cols[ok]
+        src.append(r * nx + c)
+        dst.append((r + dy) * nx + c + dx)
+        length.append(np.full(r.size, np.hypot(dy, dx)))
+        via.append(np.stack([(r + vy) * nx + c + vx for vy, vx in sweep], 1))
+    return np.concatenate(src), np.concatenate(dst), np.concatenate(length), np.concatenate(via)
+
+
+class CostToGo:
+    """Cost-to-go fields on a fixed grid (origin = world xy of cell (0, 0)'s centre, `step` m per cell)."""
+
+    def __init__(self, shape: tuple[int, int], origin: tuple[float, float], step: float, connectivity: int = 16):
+        self.shape, self.origin, self.step = shape, origin, step
+        self.src, self.dst, length, self.via = neighbour_pairs(*shape, connectivity)
+        self.length = length * step
+        self.field = np.zeros(shape)
+        self._blocked: np.ndarray | None = None  # the last blocked mask and the edges it leaves: obstacles
+        self._ok: np.ndarray | None = None  # rarely change between solves, the costs every step
+
+    def solve(self, cost: np.ndarray, blocked: np.ndarray, goal: tuple[float, float]) -> np.ndarray:
+        """The cheapest cost from every cell to the goal's cell, where an edge costs its length times the mean
+        per-metre cost of its two cells; blocked cells (and cells cut off by them) get UNREACHABLE."""
+        c = cost.ravel()
+        if self._blocked is None or not np.array_equal(blocked, self._blocked):
+            b = blocked.ravel()
+            self._blocked, self._ok = blocked.copy(), ~(b[self.src] | b[self.dst] | b[self.via].any(axis=1))
+        ok = self._ok
+        w = self.length[ok] * (c[self.src[ok]] + c[self.dst[ok]]) / 2
+        n = c.size
+        graph = csr_matrix((np.maximum(w, 1e-9), (self.src[ok], self.dst[ok])), shape=(n, n))
+        gc, gr = self.cell(np.asarray(goal, float))
+        field = dijkstra(graph, directed=False, indices=int(gr * self.shape[1] + gc)).reshape(self.shape)
+        self.field = np.where(np.isfinite(field), field, UNREACHABLE)
+        return self.field
+
+    def cell(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        col = np.clip(np.rint((xy[..., 0] - self.origin[0]) / self.step).astype(int), 0, self.shape[1] - 1)
+        row = np.clip(np.rint((xy[..., 1] - self.origin[1]) / self.step).astype(int), 0, self.shape[0] - 1)
+        return col, row
+
+    def lookup(self, xy: np.ndarray) -> np.ndarray:
+        """Cost-to-go at world points (..., 2), bilinear between cell centres."""
+        fx = np.clip((xy[..., 0] - self.origin[0]) / self.step, 0, self.shape[1] - 1.001)
+        fy = np.clip((xy[..., 1] - self.origin[1]) / self.step, 0, self.shape[0] - 1.001)
+        c0, r0 = np.floor(fx).astype(int), np.floor(fy).astype(int)
+        ax, ay = fx - c0, fy - r0
+        f = self.field
+        return ((1 - ay) * ((1 - ax) * f[r0, c0] + ax * f[r0, c0 + 1])
+                + ay * ((1 - ax) * f[r0 + 1, c0] + ax * f[r0 + 1, c0 + 1]))
