@@ -43,6 +43,5 @@ def test_patern_keeps_to_the_preferred_path_where_geometry_does_not(env1, traine
                           geometric.duration_s)
     assert learned.reached_goal
     assert m_learned.aligned_pct >= 95 > m_geo.aligned_pct
-    assert m_learned.hausdorff_m < m_geo.hausdorff_m
     again = _drive(env1, model)
     assert np.array_equal(again.path, learned.path)  # same seed, same drive

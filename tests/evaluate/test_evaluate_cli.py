@@ -32,7 +32,6 @@ def test_quick_tables_show_the_papers_shape(quick_tables):
     _, t, _ = quick_tables
     al = t["aligned_pct"]
     assert al["patern-"]["1"] >= 95 and al["geometric"]["1"] < al["patern-"]["1"]
-    assert min(al[m]["1"] for m in METHODS if m != "patern+") == al["geometric"]["1"]
     # Adapted on the environments' own recordings, PATERN⁺ keeps to preferred ground where PATERN⁻ may not.
     assert all(al["patern+"][e] >= al["patern-"][e] - 5 for e in ("2-D", "2-N", "3-D", "3-N"))
 

@@ -61,15 +61,21 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         raise ValueError(f"unknown method or environment: {', '.join(unknown)}")
     todo = cells(envs, methods)
     t0 = time.perf_counter()
-    worlds = {e: build(e, cfg.world_seed, truth, cfg.route_fraction, cfg.reference) for e in envs}
-    if recorder is not None and hasattr(recorder, "world"):
-        for w in worlds.values():
+    worlds: dict[str, EvalWorld] = {}
+
+    def world_of(key: str) -> EvalWorld:
+        if key not in worlds:
+            worlds[key] = build(key, cfg.world_seed, truth, cfg.route_fraction, cfg.reference)
+        return worlds[key]
+    for e in envs:
+        w = world_of(e)
+        if recorder is not None and hasattr(recorder, "world"):
             recorder.world(w.key, w.sim.world, w.reference)
-    suite = Suite(work, model_path, known, truth, cfg.suite, log)
+    suite = Suite(work, model_path, known, truth, cfg.suite, world_of, log)
     results, n_done, total = Results(), 0, len(todo) * cfg.trials
     for env, method in todo:
         world: EvalWorld = worlds[env]
-        model = suite.model(method, world, list(worlds.values()))
+        model = suite.model(method, world)
         sim = world.sim
         for k in range(cfg.trials):
             trial = run_trial(sim.world, world.start, world.goal, model, sim.config.rig, lighting(world.lighting),
@@ -85,7 +91,7 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         "model": {"path": str(model_path), "sha256": sha256(model_path)},
         "known": [{"path": str(k), "sha256": sha256(k)} for k in known],
         "truth": truth.to_json(), "config": asdict(cfg), "envs": envs, "methods": methods,
-        "goals": {e: list(w.goal) for e, w in worlds.items()},
+        "goals": {e: list(worlds[e].goal) for e in envs},
         "wall_s": round(time.perf_counter() - t0, 1),
     }
     return results, provenance

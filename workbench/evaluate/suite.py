@@ -22,10 +22,17 @@ from ..models.rca import RcaConfig, train_rca_from_datasets
 from ..models.train_cli import train_from_datasets
 from ..models.training import TrainConfig
 from ..sim import robot
+from ..sim.scenarios import scenario
 from ..sim.simulate import SimConfig, Simulation, simulate
 from .worlds import ENV_SCENARIOS, EvalWorld
 
-METHODS_WITH_MODELS = ("rca", "fully_supervised", "patern-", "patern+")
+NOVEL_ENVS = tuple(k for k in ENV_SCENARIOS if k != "1")  # where PATERN⁺ is evaluated (env 1 has nothing novel)
+
+
+def world_terrains() -> set[str]:
+    """Every terrain the evaluation worlds contain."""
+    return {t for name, _ in ENV_SCENARIOS.values() for t in
+            (scenario(name).background, *(r.terrain for r in scenario(name).regions))}
 
 
 @dataclass(frozen=True)
@@ -41,8 +48,11 @@ class Suite:
     """Builds each method's model on first use; artifacts whose inputs are unchanged are reused from `work`."""
 
     def __init__(self, work: Path, model_path: str, known: list[str], truth: Preferences, cfg: SuiteConfig,
-                 log: Callable[[str], None] | None = None):
+                 world_of: Callable[[str], EvalWorld], log: Callable[[str], None] | None = None):
+        """`world_of(key)` gives an environment's world: the baselines' data and a shared PATERN⁺ cover every
+        environment, whichever ones are being evaluated, so that a model is the same in any run."""
         self.work, self.model_path, self.known, self.truth, self.cfg = Path(work), model_path, known, truth, cfg
+        self.world_of = world_of
         self.log = log or (lambda msg: None)
         self.base = load(model_path)
         self.inputs = {"model": sha256(model_path), "known": [sha256(k) for k in known], "suite": asdict(cfg),
@@ -50,7 +60,7 @@ class Suite:
         self._models: dict[tuple[str, str], PaternModel | None] = {}
 
     # -- the models
-    def model(self, method: str, world: EvalWorld, worlds: list[EvalWorld]) -> PaternModel | None:
+    def model(self, method: str, world: EvalWorld) -> PaternModel | None:
         """The model `method` drives with in `world` (None: the geometric planner)."""
         if method == "geometric":
             return None
@@ -59,17 +69,17 @@ class Suite:
         key = (method, "all" if method != "patern+" else ("shared" if self.cfg.shared_adaptation else world.key))
         if key not in self._models:
             build = {"rca": self._rca, "fully_supervised": self._supervised, "patern+": self._adapted}[method]
-            self._models[key] = build(world, worlds)
+            self._models[key] = build(world)
         return self._models[key]
 
-    def _rca(self, world: EvalWorld, worlds: list[EvalWorld]) -> PaternModel:
-        data = self.known + self._walks(worlds)
+    def _rca(self, world: EvalWorld) -> PaternModel:
+        data = self.known + self._walks()
         cfg = RcaConfig(seed=self.cfg.seed, **({"epochs": self.cfg.train_epochs} if self.cfg.train_epochs else {}))
         return self._cached("rca", {"data": data, "rca": asdict(cfg)},
                             lambda: train_rca_from_datasets([str(d) for d in data], cfg))
 
-    def _supervised(self, world: EvalWorld, worlds: list[EvalWorld]) -> PaternModel:
-        data = [str(d) for d in self.known + self._walks(worlds)]
+    def _supervised(self, world: EvalWorld) -> PaternModel:
+        data = [str(d) for d in self.known + self._walks()]
         from ..datasets.reader import load as load_dataset
 
         present = {t for t in load_dataset(data).labels if t is not None}
@@ -80,8 +90,8 @@ class Suite:
                             lambda: train_from_datasets(data, prefs, "operator truth (evaluate)", seed=self.cfg.seed,
                                                         epochs=self.cfg.train_epochs, config=cfg))
 
-    def _adapted(self, world: EvalWorld, worlds: list[EvalWorld]) -> PaternModel:
-        targets = worlds if self.cfg.shared_adaptation else [world]
+    def _adapted(self, world: EvalWorld) -> PaternModel:
+        targets = [self.world_of(k) for k in NOVEL_ENVS] if self.cfg.shared_adaptation else [world]
         sources = [str(p) for w in targets for p in self._experience(w)]
         name = "patern+" if self.cfg.shared_adaptation else f"patern+-{world.key}"
 
@@ -89,7 +99,8 @@ class Suite:
             self.log(f"adapting PATERN⁻ on {len(sources)} recording(s) of {', '.join(w.key for w in targets)}")
             plus, report = adapt(self.model_path, self.known, sources, AdaptConfig(seed=self.cfg.seed))
             if plus is None:
-                self.log(f"{name}: nothing novel to adapt to; PATERN⁺ is PATERN⁻ here")
+                why = "no novel cluster could be extrapolated" if report["clusters"] else "nothing was novel"
+                self.log(f"{name}: {why}; PATERN⁺ is PATERN⁻ here")
                 return self.base
             for c in report["clusters"]:
                 self.log(f"  {c['name']}: {c['n_samples']} samples, decision {c['decision']}")
@@ -97,12 +108,12 @@ class Suite:
         return self._cached(name, {"sources": sources}, build)
 
     # -- what the simulated deployment records
-    def _walks(self, worlds: list[EvalWorld]) -> list[Path]:
-        """A labeled daytime walk on each novel terrain of the worlds (novel: absent from the known data)."""
+    def _walks(self) -> list[Path]:
+        """A labeled daytime walk on each terrain of the evaluation worlds that the known data lacks."""
         from ..datasets.reader import load as load_dataset
 
         known_terrains = {t for t in load_dataset([str(k) for k in self.known]).labels if t is not None}
-        novel = sorted({t for w in worlds for t in w.sim.world.terrains} - known_terrains)
+        novel = sorted(world_terrains() - known_terrains)
         out = []
         for i, terrain in enumerate(novel):
             rec = self.work / "walks" / f"{terrain}.mcap"
