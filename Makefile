@@ -25,6 +25,9 @@ bench: $(STAMP)
 	$(BIN)/python bench/ingest.py
 	$(BIN)/python bench/train.py
 	$(BIN)/python bench/adapt.py
+	$(BIN)/python bench/costmap.py
+	$(BIN)/python bench/plan.py
+	$(BIN)/python bench/review.py
 
 recordings: $(STAMP)
 	$(BIN)/python recordings/regenerate.py

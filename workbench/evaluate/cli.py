@@ -120,6 +120,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         recorder.close()
     s = summary(results)
     print(format_tables(s))
+    if log is not None:
+        log(f"{sum(len(v) for v in results.trials.values())} trials in {provenance['wall_s']:.0f} s "
+            f"(recordings, datasets and models in {args.work})")
     if args.json:
         trials = [{"method": m, "env": e, "trial": k, **vars(t)} for (m, e) in results.cells()
                   for k, t in enumerate(results.trials[(m, e)])]
