@@ -6,10 +6,9 @@ Run: python bench/costmap.py        (targets: equal within 1e-4; median <= 50 ms
 
 from __future__ import annotations
 
-import time
-
 import cv2
 import numpy as np
+from timing import median_ms  # bench/timing.py: scripts here run with bench/ on the path
 import torch
 
 from workbench.geometry import planar_pose
@@ -19,16 +18,6 @@ from workbench.plan.bev import BevProjector
 from workbench.plan.costmap import CostMapConfig, cost_map, cost_map_per_tile, tile_valid_fraction
 from workbench.sim.camera import Renderer, lighting
 from workbench.sim.simulate import SimConfig, plan
-
-
-def _median_ms(fn, repeats: int) -> float:
-    fn()  # warm-up: torch picks its kernels on the first call
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(times))
 
 
 def main() -> None:
@@ -45,9 +34,9 @@ def main() -> None:
     frac = tile_valid_fraction(proj.valid, cfg)
     fast, ref = cost_map(model, bev, proj, cfg, frac), cost_map_per_tile(model, bev, proj, cfg)
     diff = float(np.abs(fast.cost - ref.cost).max())
-    t_fast = _median_ms(lambda: cost_map(model, bev, proj, cfg, frac), 15)
-    t_ref = _median_ms(lambda: cost_map_per_tile(model, bev, proj, cfg), 5)
-    t_bev = _median_ms(lambda: proj.project(frame), 15)
+    t_fast = median_ms(lambda: cost_map(model, bev, proj, cfg, frac), 15)
+    t_ref = median_ms(lambda: cost_map_per_tile(model, bev, proj, cfg), 5)
+    t_bev = median_ms(lambda: proj.project(frame), 15)
     r, c = fast.cost.shape
     print(f"BEV {bev.shape[0]} x {bev.shape[1]} px, stride {cfg.stride_px}: {r} x {c} = {r * c} tiles "
           f"({int(fast.valid.sum())} seen)")

@@ -6,23 +6,12 @@ Run: python bench/plan.py           (target: one planning step <= 10 ms for ~500
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
+from timing import median_ms  # bench/timing.py: scripts here run with bench/ on the path
 
 from workbench.plan.costtogo import CostToGo
 from workbench.plan.dwa import PlannerConfig, per_metre, plan, rollout, window
 from workbench.plan.grid import CostGrid
-
-
-def _median_ms(fn, repeats: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(times))
 
 
 def main() -> None:
@@ -34,12 +23,12 @@ def main() -> None:
     ctg = CostToGo(grid.cost.shape, grid.origin, grid.res)
     blocked = np.zeros(grid.cost.shape, bool)
     goal = (20.0, 0.0)
-    t_ctg = _median_ms(lambda: ctg.solve(per_metre(grid.cost, cfg), blocked, goal), 9)
+    t_ctg = median_ms(lambda: ctg.solve(per_metre(grid.cost, cfg), blocked, goal), 9)
     pose, vel = (3.0, 1.0, 0.2), (0.8, 0.1)
     cost_at = lambda xy: grid.lookup(xy, 1.0)  # noqa: E731
     step = lambda: plan(pose, vel, 0.4, ctg.lookup, cost_at, cfg, obstacles)  # noqa: E731
     n = len(step().commands)
-    t_plan = _median_ms(step, 51)
+    t_plan = median_ms(step, 51)
 
     def loop_baseline():  # the same scoring, one candidate at a time
         best, best_j = -1, np.inf
@@ -52,7 +41,7 @@ def main() -> None:
             if j < best_j:
                 best, best_j = i, j
         return best
-    t_loop = _median_ms(loop_baseline, 5)
+    t_loop = median_ms(loop_baseline, 5)
     assert loop_baseline() == step().best, "the vectorised planner must choose what the loop chooses"
     print(f"planning step, {n} candidates x {cfg.n_points} states: {t_plan:.2f} ms median (target <= 10 ms)")
     print(f"per-candidate loop baseline: {t_loop:.1f} ms median; speed-up {t_loop / t_plan:.0f}x (same choice)")
