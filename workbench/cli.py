@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .cliutil import check_out, progress_bar
+from .cliutil import check_out, progress_bar, write_atomic
 from .errors import WorkbenchError
 
 
@@ -228,9 +228,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         plus.save(out, force=args.force)
         print(f"wrote {out} (PATERN⁺)")
     if args.report:
-        tmp = Path(args.report).with_name(f".{Path(args.report).name}.partial")
-        tmp.write_text(json.dumps(report, indent=1, default=str, allow_nan=False) + "\n")
-        tmp.replace(args.report)
+        write_atomic(args.report, json.dumps(report, indent=1, default=str, allow_nan=False) + "\n")
     return 0
 
 
@@ -254,7 +252,7 @@ def cmd_review(args: argparse.Namespace) -> int:
         if (source / "info.json").is_file():
             from .viz.dataset_review import review_dataset
 
-            s = review_dataset(str(source), models, out, spawn=args.spawn)
+            s = review_dataset(str(source), models, out, known_paths=args.known, spawn=args.spawn)
         else:
             s = review_recording(str(source), models, out, ReviewConfig(rate_hz=args.rate), known_paths=args.known,
                                  spawn=args.spawn, progress=progress)

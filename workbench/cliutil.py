@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -25,3 +26,14 @@ def check_out(path: Path, force: bool, file: bool = False) -> None:
         raise WorkbenchError("already exists (use --force to overwrite)", path)
     if not path.parent.exists():
         raise WorkbenchError("output folder does not exist", path.parent)
+
+
+def write_atomic(path: str | Path, text: str) -> None:
+    """Write a text file through a temporary name beside it, renamed once complete."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    try:
+        tmp.write_text(text)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -76,6 +76,19 @@ def yaw_of(r: np.ndarray) -> float:
     return float(np.arctan2(r[1, 0], r[0, 0]))
 
 
+def to_robot(xy: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    """World points (..., 2) in the planar frame of a robot at (x, y, yaw): (forward, left)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    dx, dy = xy[..., 0] - x, xy[..., 1] - y
+    return np.stack([c * dx + s * dy, -s * dx + c * dy], -1)
+
+
+def to_world(fl: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    """Robot-frame points (..., 2) (forward, left) of a robot at (x, y, yaw) in the world."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([x + c * fl[..., 0] - s * fl[..., 1], y + s * fl[..., 0] + c * fl[..., 1]], -1)
+
+
 def planar_pose(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
     return transform(rot_z(yaw), [x, y, z])
 

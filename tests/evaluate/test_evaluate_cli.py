@@ -59,3 +59,20 @@ def test_bad_arguments_are_one_line_errors(argv, fragments, trained_model, known
 
 def test_missing_model_is_a_one_line_error(known_datasets, tmp_path):
     one_line_error(run("evaluate", "--model", tmp_path / "nope", "--known", *known_datasets), "nope")
+
+
+def test_rrd_logs_every_closed_loop_step(trained_model, known_datasets, quick_tables, tmp_path):
+    from workbench.viz.rrd import read_summary
+
+    _, _, out = quick_tables
+    rrd, js = tmp_path / "trials.rrd", tmp_path / "t.json"
+    res = run("evaluate", "--env", "1", "--methods", "geometric,patern-", "--quick", "--model", trained_model,
+              "--known", *known_datasets, "--work", out / "work", "--rrd", rrd, "--json", js, "--quiet")
+    assert res.returncode == 0, res.stderr
+    trials = {t["method"]: t for t in json.loads(js.read_text())["per_trial"]}
+    e = read_summary(rrd).entities
+    assert "/eval/1/world/reference" in e and e["/eval/1/world/terrain"].static
+    steps = round(trials["patern-"]["duration_s"] / 0.4)  # one logged step per control step
+    assert e["/eval/1/patern-/trial_0/camera"].sequence["step"] == list(range(steps))
+    assert e["/eval/1/patern-/trial_0/bev/cost"].rows == steps
+    assert e["/eval/1/geometric/trial_0/world/path"].rows == round(trials["geometric"]["duration_s"] / 0.4)

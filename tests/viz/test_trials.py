@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from workbench.plan.bev import BevConfig, BevProjector
+from workbench.plan.bev import BevConfig, BevProjector, bev_pixel
 from workbench.plan.costmap import CostMap
 from workbench.plan.dwa import PlannerConfig, plan
 from workbench.sim.world import World
 from workbench.viz.rrd import read_summary
-from workbench.viz.trials import TrialRecorder, bev_pixel
+from workbench.viz.trials import TrialRecorder
 
 
 def _world() -> World:

@@ -20,7 +20,7 @@ from ..models import metrics as M
 from ..models.model import PaternModel
 from ..models.preferences import Preferences
 from ..models.train_cli import labeled_data
-from ..models.training import TrainConfig, TrainingData, split, train
+from ..models.training import TrainingData, config_of, split, train
 from . import novelty as N
 from .clustering import ClusterConfig, cluster, feel_coordinates
 from .extrapolate import FeelReference, decide
@@ -41,7 +41,8 @@ class Novel:
     digests: list[str]  # per SOURCE
 
 
-def _ingest_config(model: PaternModel) -> IngestConfig:
+def ingest_config_of(model: PaternModel) -> IngestConfig:
+    """The configuration the model's data was ingested with: new recordings are ingested the same way."""
     raw = dict(model.meta.get("ingest_config") or {})
     raw.pop("workbench_version", None)
     return from_dict(IngestConfig, raw)
@@ -56,7 +57,7 @@ def load_novel(sources: list[str], model: PaternModel, tmp: Path) -> Novel:
         path = Path(src)
         if not (path / "info.json").is_file():
             out = tmp / f"novel-{i}"
-            ingest([path], out, _ingest_config(model), Labels())
+            ingest([path], out, ingest_config_of(model), Labels())
             path = out
         ds = load_dataset(path)
         check_schema(model, ds, src)
@@ -99,11 +100,8 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     check_schema(base, kds, ", ".join(known))
     present = {t for t in kds.labels if t is not None}
     # The known data may hold fewer terrains than the model ranks; the ranking it is checked against shrinks.
-    kprefs = Preferences(tuple(tuple(t for t in g if t in present) for g in prefs.order if set(g) & present))
-    kdata, names, _ = labeled_data(known, kprefs, model_path)
-    tcfg = TrainConfig(**{k: v for k, v in base.meta["training"]["config"].items()
-                          if k in {f.name for f in dataclasses.fields(TrainConfig)}})
-    tcfg = dataclasses.replace(tcfg, seed=cfg.seed)
+    kdata, names, _ = labeled_data(known, prefs.restricted(present), model_path)
+    tcfg = dataclasses.replace(config_of(base.meta), seed=cfg.seed)
     _, va = split(kdata, tcfg)
     known_before = N.scores(base, kdata.patches[va], kdata.views[va], kdata.features[va])
     cal = N.calibrate(base, known_before, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)

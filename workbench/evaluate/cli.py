@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from dataclasses import replace
 from pathlib import Path
 
-from ..cliutil import check_out, progress_bar
+from ..cliutil import check_out, progress_bar, write_atomic
 from ..errors import WorkbenchError
-from .tables import ENVS, METHODS
+from .names import ENVS, METHODS
 
 
 def add_parser(sub) -> None:
@@ -48,6 +47,8 @@ def _envs(args: argparse.Namespace) -> list[str]:
     if args.paper_tables or not args.env:
         if args.env and args.paper_tables:
             raise WorkbenchError("--paper-tables runs every environment; drop --env")
+        if args.lighting:
+            raise WorkbenchError(f"--lighting {args.lighting} applies to --env 2 or 3; give --env too")
         return list(ENVS)
     try:
         keys = [env_key(e, args.lighting) for e in args.env]
@@ -56,14 +57,8 @@ def _envs(args: argparse.Namespace) -> list[str]:
     return list(dict.fromkeys(keys))
 
 
-def _write(path: str, text: str) -> None:
-    tmp = Path(path).with_name(f".{Path(path).name}.partial-{os.getpid()}")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .run import EvaluateConfig, evaluate, quick
+    from .run import EvaluateConfig, cells, evaluate, quick
     from .tables import format_tables, summary, to_csv
 
     envs = _envs(args)
@@ -73,6 +68,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise WorkbenchError(f"unknown method(s) {', '.join(bad) or '(none given)'}; choose from {', '.join(METHODS)}")
     if args.paper_tables and args.methods != ",".join(METHODS):
         raise WorkbenchError("--paper-tables runs every method; drop --methods")
+    if not cells(envs, methods):
+        raise WorkbenchError("nothing to run: PATERN⁺ is not evaluated in environment 1 (nothing there is novel)")
     for opt, suffix in (("json", ".json"), ("csv", ".csv"), ("rrd", ".rrd")):
         path = getattr(args, opt)
         if path:
@@ -107,11 +104,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     try:
         results, provenance = evaluate(envs, methods, args.model, args.known, Path(args.work), cfg, log=log,
                                        progress=progress, recorder=recorder)
-    except BaseException as err:
+    except BaseException:
         if recorder is not None:
             recorder.abort()  # no half-written review of a run that did not finish
-        if isinstance(err, ValueError):
-            raise WorkbenchError(str(err)) from None
         raise
     finally:
         if bar is not None:
@@ -126,10 +121,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         trials = [{"method": m, "env": e, "trial": k, **vars(t)} for (m, e) in results.cells()
                   for k, t in enumerate(results.trials[(m, e)])]
-        _write(args.json, json.dumps({**s, "per_trial": trials, "quick": args.quick, "provenance": provenance},
+        write_atomic(args.json, json.dumps({**s, "per_trial": trials, "quick": args.quick, "provenance": provenance},
                                      indent=1, default=str, allow_nan=False) + "\n")
     if args.csv:
-        _write(args.csv, to_csv(results))
+        write_atomic(args.csv, to_csv(results))
     for opt in ("json", "csv", "rrd"):
         if getattr(args, opt):
             print(f"wrote {getattr(args, opt)}")

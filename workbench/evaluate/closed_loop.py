@@ -33,26 +33,28 @@ class LoopConfig:
     bev: BevConfig = field(default_factory=BevConfig)
     costmap: CostMapConfig = field(default_factory=CostMapConfig)
 
+    def validate(self) -> None:
+        if not (self.control_dt > 0 and self.goal_tolerance_m > 0 and self.grid_res_m > 0):
+            raise ValueError("control_dt, goal_tolerance_m and grid_res_m must be positive")
+        self.planner.validate()
+        self.bev.validate()
+        self.costmap.validate()
+
 
 @dataclass
 class Trial:
     path: np.ndarray  # (T, 2) executed positions, world m, one per control step (start included)
-    yaw: np.ndarray  # (T,)
     reached_goal: bool
     duration_s: float  # simulated time until the goal or the timeout
 
 
 class StepRecorder(Protocol):
-    """What `run_trial` tells a viewer about each step (workbench.viz.trials.TrialRecorder implements it)."""
+    """What the evaluation tells a viewer: each world once, then each step (workbench.viz.trials.TrialRecorder)."""
+
+    def world(self, env: str, world: World, reference: np.ndarray) -> None: ...
 
     def step(self, method: str, env: str, trial: int, step: int, t: float, frame_bgr, bev_rgb, cmap, plan: Plan,
              pose: tuple[float, float, float], path: np.ndarray) -> None: ...
-
-
-def world_bounds(world: World) -> tuple[float, float, float, float]:
-    h, w = world.labels.shape
-    x0, y0 = world.origin
-    return x0, y0, x0 + (w - 1) * world.res, y0 + (h - 1) * world.res
 
 
 def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float, float], model: PaternModel | None,
@@ -66,7 +68,7 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
     straight = float(np.hypot(goal[0] - x, goal[1] - y))
     t_max = cfg.timeout_factor * straight / cfg.planner.v_max + cfg.timeout_extra_s
     n_max = int(np.ceil(t_max / cfg.control_dt))
-    xmin, ymin, xmax, ymax = world_bounds(world)
+    xmin, ymin, xmax, ymax = world.extent()
     margin = cfg.planner.robot_radius
     inside = lambda xy: ((xy[..., 0] > xmin + margin) & (xy[..., 0] < xmax - margin)  # noqa: E731
                          & (xy[..., 1] > ymin + margin) & (xy[..., 1] < ymax - margin))
@@ -88,7 +90,7 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
         frac = tile_valid_fraction(proj.valid, cfg.costmap)
         unknown = cfg.costmap.unknown_cost
     v = w = 0.0
-    path, yaws = [(x, y)], [yaw]
+    path = [(x, y)]
     reached = False
     k = 0
     for k in range(n_max):
@@ -104,7 +106,8 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
         cost_at = None if model is None else (lambda xy: grid.lookup(xy, unknown))
         p = plan((x, y, yaw), (v, w), cfg.control_dt, ctg.lookup, cost_at, cfg.planner, obstacles, inside)
         if recorder is not None:
-            recorder.step(label[0], label[1], label[2], k, k * cfg.control_dt, frame, bev, cmap, p, (x, y, yaw),
+            shown = None if bev is None else proj.masked(bev)
+            recorder.step(label[0], label[1], label[2], k, k * cfg.control_dt, frame, shown, cmap, p, (x, y, yaw),
                           np.asarray(path))
         v, w = p.command
         if p.best < 0:  # boxed in: turn on the spot toward the goal
@@ -113,11 +116,10 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
         step = rollout((x, y, yaw), np.array([[v, w]]), _one_step(cfg))[0, -1]
         x, y, yaw = (float(s) for s in step)
         path.append((x, y))
-        yaws.append(yaw)
         if np.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_tolerance_m:
             reached = True
             break
-    return Trial(np.asarray(path), np.asarray(yaws), reached, (k + 1) * cfg.control_dt)
+    return Trial(np.asarray(path), reached, (k + 1) * cfg.control_dt)
 
 
 def _one_step(cfg: LoopConfig) -> PlannerConfig:

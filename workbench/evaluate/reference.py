@@ -9,6 +9,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from ..plan.costtogo import neighbour_pairs
 from ..sim.world import World
 from .metrics import densify
 
@@ -57,12 +58,6 @@ def _clear(p: np.ndarray, q: np.ndarray, world: World, cfg: ReferenceConfig) -> 
     return ok
 
 
-def _extent(world: World) -> tuple[float, float, float, float]:
-    h, w = world.labels.shape
-    x0, y0 = world.origin
-    return x0, y0, x0 + (w - 1) * world.res, y0 + (h - 1) * world.res
-
-
 def reference_path(world: World, start: tuple[float, float], goal: tuple[float, float], rank: dict[str, int],
                    cfg: ReferenceConfig = ReferenceConfig()) -> np.ndarray:
     """The cheapest path from `start` to `goal`, (N, 2) world xy in m, both ends included exactly.
@@ -73,7 +68,7 @@ def reference_path(world: World, start: tuple[float, float], goal: tuple[float, 
     when start or goal lie outside the world or the goal cannot be reached.
     """
     label_cost = _label_costs(world, rank, cfg)
-    xmin, ymin, xmax, ymax = _extent(world)
+    xmin, ymin, xmax, ymax = world.extent()
     s, g = np.asarray(start, float)[:2], np.asarray(goal, float)[:2]
     for name, pt in (("start", s), ("goal", g)):
         if not (xmin - _TOL <= pt[0] <= xmax + _TOL and ymin - _TOL <= pt[1] <= ymax + _TOL):
@@ -93,17 +88,7 @@ def reference_path(world: World, start: tuple[float, float], goal: tuple[float, 
     node_xy = np.stack([gx.ravel(), gy.ravel()], 1)
     ids = np.arange(nx * ny).reshape(ny, nx)
 
-    # Half the neighbour offsets (dy, dx); the graph is undirected so the other half is implied.
-    offsets = [(0, 1), (1, 0), (1, 1), (1, -1)]
-    if cfg.connectivity == 16:
-        offsets += [(1, 2), (2, 1), (1, -2), (2, -1)]
-    src, dst = [], []
-    for dy, dx in offsets:
-        a = ids[max(0, -dy):ny - max(0, dy), max(0, -dx):nx - max(0, dx)]
-        b = ids[max(0, dy):ny + min(0, dy), max(0, dx):nx + min(0, dx)]
-        src.append(a.ravel())
-        dst.append(b.ravel())
-    src, dst = np.concatenate(src), np.concatenate(dst)
+    src, dst, _, _ = neighbour_pairs(ny, nx, cfg.connectivity)  # trees are checked per segment below
 
     # Start and goal are extra nodes joined to the grid cells around them, so they appear exactly.
     n = nx * ny

@@ -10,7 +10,6 @@ from pathlib import Path
 from typing import Callable
 
 from .. import __version__
-from ..hashing import sha256
 from ..models.preferences import Preferences
 from ..sim.camera import lighting
 from .closed_loop import LoopConfig, StepRecorder, run_trial
@@ -36,6 +35,7 @@ class EvaluateConfig:
             raise ValueError(f"--trials must be at least 1, not {self.trials}")
         if not 0.1 <= self.route_fraction <= 1:
             raise ValueError(f"route_fraction must be in [0.1, 1], not {self.route_fraction:g}")
+        self.loop.validate()
 
 
 def quick(cfg: EvaluateConfig) -> EvaluateConfig:
@@ -69,7 +69,7 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         return worlds[key]
     for e in envs:
         w = world_of(e)
-        if recorder is not None and hasattr(recorder, "world"):
+        if recorder is not None:
             recorder.world(w.key, w.sim.world, w.reference)
     suite = Suite(work, model_path, known, truth, cfg.suite, world_of, log)
     results, n_done, total = Results(), 0, len(todo) * cfg.trials
@@ -88,8 +88,8 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
                 progress(n_done, total)
     provenance = {
         "workbench_version": __version__, "python": platform.python_version(),
-        "model": {"path": str(model_path), "sha256": sha256(model_path)},
-        "known": [{"path": str(k), "sha256": sha256(k)} for k in known],
+        "model": {"path": str(model_path), "sha256": suite.inputs["model"]},
+        "known": [{"path": str(k), "sha256": h} for k, h in zip(known, suite.inputs["known"])],
         "truth": truth.to_json(), "config": asdict(cfg), "envs": envs, "methods": methods,
         "goals": {e: list(worlds[e].goal) for e in envs},
         "wall_s": round(time.perf_counter() - t0, 1),

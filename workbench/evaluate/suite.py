@@ -13,14 +13,15 @@ from typing import Callable
 import numpy as np
 
 from .. import __version__
-from ..adapt.pipeline import AdaptConfig, _ingest_config, adapt
+from ..adapt.pipeline import AdaptConfig, ingest_config_of, adapt
+from ..errors import WorkbenchError
 from ..hashing import sha256
 from ..ingest.pipeline import Labels, ingest
 from ..models.model import PaternModel, load
 from ..models.preferences import Preferences
 from ..models.rca import RcaConfig, train_rca_from_datasets
 from ..models.train_cli import train_from_datasets
-from ..models.training import TrainConfig
+from ..models.training import config_of
 from ..sim import robot
 from ..sim.scenarios import scenario
 from ..sim.simulate import SimConfig, Simulation, simulate
@@ -54,9 +55,29 @@ class Suite:
         self.work, self.model_path, self.known, self.truth, self.cfg = Path(work), model_path, known, truth, cfg
         self.world_of = world_of
         self.log = log or (lambda msg: None)
+        if self.work.exists() and not self.work.is_dir():
+            raise WorkbenchError("--work must be a folder (or absent), not a file", self.work)
         self.base = load(model_path)
+        self._check_known()
         self.inputs = {"model": sha256(model_path), "known": [sha256(k) for k in known], "suite": asdict(cfg),
                        "truth": truth.to_json(), "workbench": __version__}
+
+    def _check_known(self) -> None:
+        """The known datasets must be labeled, ranked by the truth, and the model's kind of data: found now,
+        before any trial runs, rather than when the first baseline is built."""
+        from ..adapt.pipeline import check_schema
+        from ..datasets.reader import load as load_dataset
+
+        where = ", ".join(map(str, self.known))
+        ds = load_dataset([str(k) for k in self.known] if len(self.known) > 1 else str(self.known[0]))
+        check_schema(self.base, ds, where)
+        labels = {t for t in ds.labels if t is not None}
+        if not labels:
+            raise WorkbenchError("--known needs labeled datasets (ingest with --terrain or --labels)", where)
+        unranked = sorted(labels - set(self.truth.terrains))
+        if unranked:
+            raise WorkbenchError(f"the operator's ranking over the evaluation worlds has no place for "
+                                 f"{', '.join(unranked)}", where)
         self._models: dict[tuple[str, str], PaternModel | None] = {}
 
     # -- the models
@@ -83,9 +104,8 @@ class Suite:
         from ..datasets.reader import load as load_dataset
 
         present = {t for t in load_dataset(data).labels if t is not None}
-        prefs = Preferences(tuple(g for g in (tuple(t for t in grp if t in present) for grp in self.truth.order) if g))
-        cfg = TrainConfig(**{k: v for k, v in self.base.meta["training"]["config"].items()
-                             if k in TrainConfig.__dataclass_fields__})
+        prefs = self.truth.restricted(present)
+        cfg = config_of(self.base.meta)
         return self._cached("fully_supervised", {"data": data, "prefs": prefs.to_json()},
                             lambda: train_from_datasets(data, prefs, "operator truth (evaluate)", seed=self.cfg.seed,
                                                         epochs=self.cfg.train_epochs, config=cfg))
@@ -121,7 +141,7 @@ class Suite:
                        lambda: simulate(SimConfig(terrain, duration=self.cfg.walk_s, seed=self.cfg.seed + 100 + i), rec))
             ds = self.work / "datasets" / terrain
             self._once(ds, {"walk": terrain, "rec": sha256(rec)},
-                       lambda: ingest([rec], ds, _ingest_config(self.base), Labels(terrain=terrain), force=True))
+                       lambda: ingest([rec], ds, ingest_config_of(self.base), Labels(terrain=terrain), force=True))
             out.append(ds)
         return out
 
@@ -131,13 +151,16 @@ class Suite:
         paths = {"route": np.asarray(sim.scenario.route, float),
                  "straight": np.array([world.start[:2], world.goal], float)}
         out = []
+        env = list(ENV_SCENARIOS).index(world.key)
         for j, (kind, waypoints) in enumerate(paths.items()):
             rec = self.work / "experience" / f"env{world.key}-{kind}.mcap"
-            config = replace(sim.config, duration=self.cfg.experience_s, seed=self.cfg.seed + 1000 + j)
-            rng = np.random.default_rng([self.cfg.seed, j, ord(world.key[0])])
+            config = replace(sim.config, duration=self.cfg.experience_s, seed=self.cfg.seed + 1000 + 10 * env + j)
+            rng = np.random.default_rng([self.cfg.seed, env, j])
             traj = robot.follow(waypoints, config.robot, rng, max_duration=self.cfg.experience_s)
             run = Simulation(config, sim.scenario, sim.world, traj, float(traj.t[-1]))
-            self._once(rec, {"experience": world.key, "kind": kind, "s": self.cfg.experience_s},
+            # The world is fixed by its scenario and seed; the walk by its waypoints and the seeds above.
+            self._once(rec, {"experience": world.key, "kind": kind, "world_seed": sim.config.seed,
+                             "lighting": world.lighting, "waypoints": waypoints.round(6).tolist()},
                        lambda: simulate(config, rec, sim=run))
             out.append(rec)
         return out

@@ -11,10 +11,7 @@ import numpy as np
 
 from .metrics import TrialMetrics
 
-ENVS = ("1", "2-D", "2-N", "3-D", "3-N")  # world number, then -D(ay) / -N(ight) lighting
-METHODS = ("geometric", "rca", "fully_supervised", "patern-", "patern+")
-METHOD_NAMES = {"geometric": "Geometric-Only", "rca": "RCA", "fully_supervised": "Fully-Supervised",
-                "patern-": "PATERN⁻", "patern+": "PATERN⁺"}
+from .names import ENVS, METHOD_NAMES, METHODS  # noqa: F401 - the tables' keys, re-exported
 
 _CSV_FIELDS = ("method", "env", "trial", "hausdorff_m", "aligned_pct", "reached_goal", "path_length_m",
                "duration_s")

@@ -19,7 +19,7 @@ from .networks import Architecture, ProprioEncoder, Utility, VisualEncoder
 from .preferences import Preferences, parse
 
 FORMAT = "workbench-model"
-VERSION = 1
+VERSION = 2  # 2: f_vis gained vis_pool / vis_padding (version-1 models load with the layout they had)
 META_FILE, WEIGHTS_FILE = "model.json", "model.safetensors"
 _NETS = ("f_vis", "f_pro", "u_vis", "u_pro")
 

@@ -4,6 +4,7 @@ fitted to the stop-gradient of u_vis on paired samples; 75/25 split by contiguou
 from __future__ import annotations
 
 import copy
+import dataclasses
 from dataclasses import asdict, dataclass
 from typing import Callable
 
@@ -38,6 +39,12 @@ class TrainConfig:
     knn_k: int = 5  # neighbours for the k-NN terrain accuracy
     threads: int = 2  # torch CPU threads; fixed so that the same seed gives the same weights
     feature_noise: float = 0.3  # augmentation of f_pro's inputs, in standard deviations of each feature
+
+
+def config_of(meta: dict) -> TrainConfig:
+    """The TrainConfig a model was trained with (its model.json), for training its variants the same way."""
+    known = {f.name for f in dataclasses.fields(TrainConfig)}
+    return TrainConfig(**{k: v for k, v in meta["training"]["config"].items() if k in known})
 
 
 @dataclass

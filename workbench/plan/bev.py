@@ -23,6 +23,18 @@ class BevConfig:
             raise ValueError("BEV px_per_m and max_range_m must be positive and the image at least 64x64 px")
 
 
+def bev_to_ground(cfg: BevConfig) -> np.ndarray:
+    """BEV pixel (col, row, 1) -> ground (forward, left, 1): row 0 is the far edge, column 0 the robot's left."""
+    s = 1.0 / cfg.px_per_m
+    return np.array([[0.0, -s, (cfg.height_px - 0.5) * s], [-s, 0.0, (cfg.width_px - 1) / 2.0 * s], [0.0, 0.0, 1.0]])
+
+
+def bev_pixel(cfg: BevConfig, forward, left) -> tuple[np.ndarray, np.ndarray]:
+    """BEV (col, row) of ground points in the robot's frame: the layout alone decides it."""
+    a = bev_to_ground(cfg)
+    return (np.asarray(left, float) - a[1, 2]) / a[1, 0], (np.asarray(forward, float) - a[0, 2]) / a[0, 1]
+
+
 class BevProjector:
     """Warps frames of one camera into the BEV; the valid-pixel mask is fixed by the calibration."""
 
@@ -32,16 +44,13 @@ class BevProjector:
         the body, x forward, z up); `undistort`: cv2 remap tables when the lens has distortion."""
         cfg.validate()
         self.camera, self.cfg, self.undistort = camera, cfg, undistort
-        s = 1.0 / cfg.px_per_m
-        # BEV pixel (col, row, 1) -> ground (forward, left, 1): row 0 is the far edge, column 0 the robot's left.
-        self.bev_to_ground = np.array([[0.0, -s, (cfg.height_px - 0.5) * s],
-                                       [-s, 0.0, (cfg.width_px - 1) / 2.0 * s],
-                                       [0.0, 0.0, 1.0]])
+        self.bev_to_ground = bev_to_ground(cfg)
         self.bev_to_image = ground_to_image(camera, t_ground_cam) @ self.bev_to_ground
         self.valid, near = self._valid_mask()
         self._mask = near.astype(np.uint8)
 
-    def _valid_mask(self) -> np.ndarray:
+    def _valid_mask(self) -> tuple[np.ndarray, np.ndarray]:
+        """(seen: ground inside the image and range; near: in front of the camera and in range)."""
         h, w = self.cfg.height_px, self.cfg.width_px
         cols, rows = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
         p = np.stack([cols, rows, np.ones_like(cols)], -1) @ self.bev_to_image.T
@@ -61,8 +70,7 @@ class BevProjector:
 
     def pixel(self, forward, left) -> tuple[np.ndarray, np.ndarray]:
         """BEV (col, row) of ground points given in the robot's frame: the inverse of `ground`."""
-        a = self.bev_to_ground
-        return (np.asarray(left, float) - a[1, 2]) / a[1, 0], (np.asarray(forward, float) - a[0, 2]) / a[0, 1]
+        return bev_pixel(self.cfg, forward, left)
 
     def project(self, image: np.ndarray) -> np.ndarray:
         """The BEV of one frame (same channel order as `image`). Ground beside the field of view repeats the
@@ -73,3 +81,7 @@ class BevProjector:
         bev = cv2.warpPerspective(image, self.bev_to_image, (self.cfg.width_px, self.cfg.height_px),
                                   flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT_101)
         return cv2.bitwise_and(bev, bev, mask=self._mask)
+
+    def masked(self, bev: np.ndarray) -> np.ndarray:
+        """The BEV for showing: black wherever the camera did not see (not the model's mirrored fill)."""
+        return cv2.bitwise_and(bev, bev, mask=self.valid.astype(np.uint8))

@@ -37,7 +37,7 @@ class PlannerConfig:
 @dataclass
 class Plan:
     commands: np.ndarray  # (K, 2) candidate (v, ω)
-    arcs: np.ndarray  # (K, P, 3) states (x, y, yaw) along each candidate, in the pose's frame
+    arcs: np.ndarray  # (K, P, 3) states (x, y, yaw) along each candidate, in the frame the pose is given in
     goal_cost: np.ndarray  # (K,) J_G: the cost-to-go from the arc's end
     pref_cost: np.ndarray  # (K,) J_P
     feasible: np.ndarray  # (K,) bool: clear of obstacles
@@ -53,7 +53,9 @@ class Plan:
 
 
 def window(v: float, w: float, dt: float, cfg: PlannerConfig) -> np.ndarray:
-    """Candidate commands reachable within `dt` of the current (v, ω), on a regular grid."""
+    """Candidate commands reachable within `dt` of the current (v, ω), on a regular grid inside the limits (a
+    recorded velocity may exceed them)."""
+    v, w = float(np.clip(v, 0.0, cfg.v_max)), float(np.clip(w, -cfg.w_max, cfg.w_max))
     vs = np.linspace(max(0.0, v - cfg.acc_v * dt), min(cfg.v_max, v + cfg.acc_v * dt), cfg.n_v)
     ws = np.linspace(max(-cfg.w_max, w - cfg.acc_w * dt), min(cfg.w_max, w + cfg.acc_w * dt), cfg.n_w)
     vv, ww = np.meshgrid(vs, ws, indexing="ij")

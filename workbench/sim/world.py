@@ -41,6 +41,12 @@ class World:
     def terrain_at(self, x: float, y: float) -> str:
         return self.terrains[int(self.label_at(x, y))]
 
+    def extent(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the cell centres, m."""
+        h, w = self.labels.shape
+        x0, y0 = self.origin
+        return x0, y0, x0 + (w - 1) * self.res, y0 + (h - 1) * self.res
+
     def world_to_texture(self) -> np.ndarray:
         """3x3 matrix taking world (x, y, 1) to texture pixel (col, row, 1)."""
         s = 1.0 / self.res

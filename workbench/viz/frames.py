@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from ..geometry import planar_pose
+from ..geometry import planar_pose, to_robot
 from ..ingest.sampling import pose_at
 from ..ingest.streams import Series
 from ..plan.bev import BevConfig, BevProjector
@@ -101,10 +101,7 @@ class Track:
         """Where the robot was `ahead_m` further along its path, in its frame at `t_ns`: the planner's goal."""
         d = np.interp(t_ns, self.odom.t, self.dist) + ahead_m
         k = min(int(np.searchsorted(self.dist, d)), len(self.dist) - 1)
-        x, y, yaw = (float(v) for v in self.pose(t_ns))
-        dx, dy = self.odom.v[k, 0] - x, self.odom.v[k, 1] - y
-        c, s = np.cos(yaw), np.sin(yaw)
-        return np.array([c * dx + s * dy, -s * dx + c * dy])
+        return to_robot(self.odom.v[k, :2], *(float(v) for v in self.pose(t_ns)))
 
     def path_until(self, t_ns: int, spacing_m: float = 0.1) -> np.ndarray:
         """(M, 2) world positions up to `t_ns`, thinned to about `spacing_m`."""
@@ -133,8 +130,3 @@ def pick_arcs(p: Plan, n: int) -> np.ndarray:
     if len(idx) > n:
         idx = idx[np.unique(np.linspace(0, len(idx) - 1, n).round().astype(int))]
     return idx
-
-
-def to_world(arcs_xy: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([x + c * arcs_xy[..., 0] - s * arcs_xy[..., 1], y + s * arcs_xy[..., 0] + c * arcs_xy[..., 1]], -1)

@@ -11,9 +11,8 @@ from typing import Callable
 import numpy as np
 
 from ..adapt import novelty as N
-from ..config import from_dict
+from ..adapt.pipeline import ingest_config_of
 from ..errors import WorkbenchError
-from ..ingest.config import IngestConfig
 from .scene import Reviewed, embed, fit_spaces, known_data, load_models
 from .source import LogSamples, log_samples, open_source
 
@@ -68,13 +67,6 @@ class ReviewSummary:
                 f"{self.n_camera_logged} of {self.n_camera_frames} camera frames{every}; "
                 f"{len(self.review_frames)} frames with BEV, cost maps and plans; {self.n_samples} samples; "
                 f"{self.bytes / 1e6:.1f} MB ({mb_min:.1f} MB per minute of log)")
-
-
-def ingest_config(model) -> IngestConfig:
-    """The configuration the model's data was ingested with, so the review's samples match it."""
-    raw = dict(model.meta.get("ingest_config") or {})
-    raw.pop("workbench_version", None)
-    return from_dict(IngestConfig, raw)
 
 
 def review_frames(cam_t: np.ndarray, rate_hz: float) -> np.ndarray:
@@ -152,25 +144,28 @@ def review_recording(source: str, model_paths: list[str], out: str | Path | None
                      progress: Callable[[float], None] | None = None) -> ReviewSummary:
     cfg.validate()
     models = load_models(model_paths)
-    src = open_source(source, ingest_config(models[0].model))
-    samples = log_samples(src)
-    time_s = (samples.t_ns - src.streams.start_ns) / 1e9
-    known, notes = known_data(models, known_paths, cfg.known_per_terrain)
-    ncfg = N.NoveltyConfig()
-    tau, how = threshold(models, known, ncfg)
-    notes = src.notes + notes + [how]
+    src = open_source(source, ingest_config_of(models[0].model))
+    try:
+        samples = log_samples(src)
+        time_s = (samples.t_ns - src.streams.start_ns) / 1e9
+        known, notes = known_data(models, known_paths, cfg.known_per_terrain)
+        ncfg = N.NoveltyConfig()
+        tau, how = threshold(models, known, ncfg)
+        notes = src.notes + notes + [how]
 
-    def tau_of(sc):
-        nov = N.smooth(sc.disagreement, np.zeros(len(samples), int), time_s, ncfg.smooth)
-        return nov, (nov > tau if tau is not None else np.zeros(len(samples), bool))
+        def tau_of(sc):
+            nov = N.smooth(sc.disagreement, np.zeros(len(samples), int), time_s, ncfg.smooth)
+            return nov, (nov > tau if tau is not None else np.zeros(len(samples), bool))
 
-    scored = score(models, samples, time_s, src.path, tau_of)
-    novelty, novel = scored[0].novelty, scored[0].novel
-    known_phi = [embed(m.model, known.patches, known.views, known.features) if known else None for m in models]
-    projs = [fit_spaces(m, kp, s.phi) for m, kp, s in zip(models, known_phi, scored)]
-    stretches = [(time_s[a], time_s[b - 1]) for _, a, b in N.stretches(novel, np.zeros(len(novel), int), time_s)
-                 if b - a >= ncfg.min_stretch]
-    from .review_log import write_review
+        scored = score(models, samples, time_s, src.path, tau_of)
+        novelty, novel = scored[0].novelty, scored[0].novel
+        known_phi = [embed(m.model, known.patches, known.views, known.features) if known else None for m in models]
+        projs = [fit_spaces(m, kp, s.phi) for m, kp, s in zip(models, known_phi, scored)]
+        stretches = [(time_s[a], time_s[b - 1]) for _, a, b in N.stretches(novel, np.zeros(len(novel), int), time_s)
+                     if b - a >= ncfg.min_stretch]
+        from .review_log import write_review
 
-    return write_review(src, models, samples, time_s, scored, novelty, tau, stretches, known, known_phi, projs,
-                        out, spawn, cfg, notes, progress)
+        return write_review(src, models, samples, time_s, scored, novelty, tau, stretches, known, known_phi, projs,
+                            out, spawn, cfg, notes, progress)
+    finally:
+        src.rec.close()  # also when something above fails

@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 import rerun as rr
 
+from ..geometry import to_world
 from ..ingest.patches import decode_image
 from ..plan.costmap import cost_map
 from . import blueprint, colors, frames
@@ -22,7 +23,7 @@ def _ts(t_ns) -> np.ndarray:
     return np.asarray(t_ns, np.int64).astype("datetime64[ns]")
 
 
-def _jpeg(rgb: np.ndarray, quality: int) -> rr.EncodedImage:
+def jpeg(rgb: np.ndarray, quality: int) -> rr.EncodedImage:
     ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[..., ::-1]), [cv2.IMWRITE_JPEG_QUALITY, quality])
     return rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg")
 
@@ -35,7 +36,7 @@ def camera_image(msg, msgtype: str, quality: int = 85) -> rr.EncodedImage | None
         if media:
             return rr.EncodedImage(contents=data, media_type=media)
     bgr = decode_image(msg, msgtype)
-    return None if bgr is None else _jpeg(bgr[..., ::-1], quality)
+    return None if bgr is None else jpeg(bgr[..., ::-1], quality)
 
 
 def _series(rec, path: str, t_ns, frame, values, name: str, color) -> None:
@@ -123,13 +124,12 @@ def write_review(src, models, samples, time_s, scored, novelty, tau, stretches, 
         summary = ReviewSummary(str(src.path), (st.end_ns - st.start_ns) / 1e9, n_frames, stride, logged,
                                 [int(k) for k in reviewed], len(samples), [m.name for m in models], tau, notes=notes)
         summary.bytes = sink.close()
-    src.rec.close()
     return summary
 
 
 def _review_frame(rec, geo, track, models, scored, projs, samples, t_ns, prev_t, rgb, cfg) -> None:
     bev = geo.proj.project(rgb)
-    rec.log("bev/image", _jpeg(frames.bev_image(geo, bev), cfg.jpeg_quality))
+    rec.log("bev/image", jpeg(frames.bev_image(geo, bev), cfg.jpeg_quality))
     goal = track.goal(t_ns, cfg.lookahead_m)
     vel = track.velocity(t_ns)
     rec.log("plan/goal", rr.Points2D([frames.to_pixels(geo, goal)], colors=(255, 0, 255), radii=6,
@@ -142,7 +142,7 @@ def _review_frame(rec, geo, track, models, scored, projs, samples, t_ns, prev_t,
     for i, (m, s, pr) in enumerate(zip(models, scored, projs)):
         cmap = cost_map(m.model, bev, geo.proj, frac=geo.frac)
         p = frames.plan_frame(cmap, goal, vel, cfg.plan_dt)
-        rec.log(f"cost/{m.id}/image", _jpeg(frames.cost_image(geo, cmap), cfg.jpeg_quality))
+        rec.log(f"cost/{m.id}/image", jpeg(frames.cost_image(geo, cmap), cfg.jpeg_quality))
         color = MODEL_COLORS[i % len(MODEL_COLORS)]
         pick = frames.pick_arcs(p, cfg.max_arcs)
         rec.log(f"plan/{m.id}/candidates", rr.LineStrips2D(frames.to_pixels(geo, p.arcs[pick, :, :2]),
@@ -151,7 +151,7 @@ def _review_frame(rec, geo, track, models, scored, projs, samples, t_ns, prev_t,
         rec.log(f"plan/{m.id}/chosen", rr.LineStrips2D([frames.to_pixels(geo, chosen)], colors=color, radii=2.5,
                                                        labels=f"{m.name}: v {p.command[0]:.2f} m/s, "
                                                               f"ω {p.command[1]:.2f} rad/s"))
-        rec.log(f"world/plan/{m.id}", rr.LineStrips2D([frames.to_world(chosen, x, y, yaw) * [1, -1]], colors=color,
+        rec.log(f"world/plan/{m.id}", rr.LineStrips2D([to_world(chosen, x, y, yaw) * [1, -1]], colors=color,
                                                       radii=0.04))
         for space in SPACES:
             rec.log(f"latent/{m.id}/{space}/current", rr.Points3D(pr[space](s.phi[space][now]),

@@ -79,6 +79,9 @@ def known_data(models: list[Reviewed], paths: list[str] | None, per_terrain: int
     labels = ds.labels
     idx = subsample(labels, per_terrain)
     idx = idx[np.array([lab is not None for lab in labels[idx]], bool)]
+    if idx.size == 0:
+        raise WorkbenchError("the known data has no labeled samples (ingest it with --terrain or --labels)",
+                             ", ".join(paths))
     return Known(labels[idx].astype(str), np.asarray(ds.patches[idx]), ds.views[idx], ds.features[idx],
                  ds.samples["source"].to_numpy()[idx], ds.samples["time_s"].to_numpy()[idx], list(paths)), notes
 

@@ -10,21 +10,16 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..plan.bev import BevConfig
+from ..geometry import to_robot
+from ..plan.bev import BevConfig, bev_pixel
 from ..plan.costmap import CostMap, CostMapConfig
 from ..plan.dwa import Plan
 from ..sim.world import World
 from . import colors, frames
+from .review_log import jpeg
 from .sink import RrdSink
 
 MAP_RES_M = 0.05  # terrain map cell in the file: 1 cm labels would make a 3000 x 3000 image per world
-
-
-def bev_pixel(cfg: BevConfig, forward, left) -> tuple[np.ndarray, np.ndarray]:
-    """BEV (col, row) of robot-frame ground points: BevProjector.pixel, which needs only the BEV's layout."""
-    s = 1.0 / cfg.px_per_m
-    return (np.asarray(left, float) - (cfg.width_px - 1) / 2.0 * s) / -s, \
-        (np.asarray(forward, float) - (cfg.height_px - 0.5) * s) / -s
 
 
 class TrialRecorder:
@@ -96,15 +91,12 @@ class TrialRecorder:
 
     def _bev(self, arcs_world: np.ndarray, pose) -> np.ndarray:
         """World-frame arcs (K, P, 2+) -> logged BEV image coordinates through the robot's pose."""
-        x, y, yaw = pose
-        dx, dy = arcs_world[..., 0] - x, arcs_world[..., 1] - y
-        c, s = np.cos(yaw), np.sin(yaw)
-        col, row = bev_pixel(self.bev, c * dx + s * dy, -s * dx + c * dy)
+        fl = to_robot(arcs_world[..., :2], *pose)
+        col, row = bev_pixel(self.bev, fl[..., 0], fl[..., 1])
         return (np.stack([col, row], -1) + 0.5) * self.scale
 
     def _jpeg(self, bgr: np.ndarray) -> rr.EncodedImage:
-        ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(bgr), [cv2.IMWRITE_JPEG_QUALITY, self.quality])
-        return rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg")
+        return jpeg(bgr[..., ::-1], self.quality)
 
     def blueprint(self) -> rrb.Blueprint:
         """A tab per world: the map with every trial, and each method's camera and BEV + cost."""
