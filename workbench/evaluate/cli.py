@@ -29,7 +29,7 @@ def add_parser(sub) -> None:
     e.add_argument("--trials", type=int, help="trials per method and environment (default 5; --quick: 1)")
     e.add_argument("--paper-tables", action="store_true", help="every environment and method: the full tables")
     e.add_argument("--quick", action="store_true",
-                   help="reduced run for CI: 1 trial, routes cut to 3/4, one shared PATERN⁺, short recordings")
+                   help="reduced run for CI: 1 trial, the last 60%% of each route, shorter recordings and training")
     e.add_argument("--work", default="out/evaluate-work",
                    help="folder for the recordings, datasets and models evaluation builds (reused when unchanged)")
     e.add_argument("--json", help="write the summary, every trial and the provenance as JSON")

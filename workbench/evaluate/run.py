@@ -25,7 +25,7 @@ class EvaluateConfig:
     trials: int = 5  # trials per method and environment (the paper's five)
     seed: int = 0  # trial k of every method uses seed (seed, k): the same start jitter and sensor noise
     world_seed: int = 0  # the worlds' layout detail and textures
-    route_fraction: float = 1.0  # the goal this far along each environment's route (1: the paper's full route)
+    route_fraction: float = 1.0  # start this fraction from the end of each route (1: the paper's full route)
     loop: LoopConfig = field(default_factory=LoopConfig)
     suite: SuiteConfig = field(default_factory=SuiteConfig)
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
@@ -39,9 +39,9 @@ class EvaluateConfig:
 
 
 def quick(cfg: EvaluateConfig) -> EvaluateConfig:
-    """The reduced run for CI: one trial, routes cut to three quarters, one shared PATERN⁺, short recordings."""
-    return replace(cfg, trials=1, route_fraction=0.75,
-                   suite=replace(cfg.suite, shared_adaptation=True, experience_s=10.0, walk_s=10.0, train_epochs=15))
+    """The reduced run for CI: one trial, the last 60 % of each route, shorter recordings and training."""
+    return replace(cfg, trials=1, route_fraction=0.6,
+                   suite=replace(cfg.suite, experience_s=15.0, walk_s=10.0, train_epochs=15))
 
 
 def cells(envs: list[str], methods: list[str]) -> list[tuple[str, str]]:
@@ -61,17 +61,11 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         raise ValueError(f"unknown method or environment: {', '.join(unknown)}")
     todo = cells(envs, methods)
     t0 = time.perf_counter()
-    worlds: dict[str, EvalWorld] = {}
-
-    def world_of(key: str) -> EvalWorld:
-        if key not in worlds:
-            worlds[key] = build(key, cfg.world_seed, truth, cfg.route_fraction, cfg.reference)
-        return worlds[key]
-    for e in envs:
-        w = world_of(e)
-        if recorder is not None:
+    suite = Suite(work, model_path, known, truth, cfg.suite, log)  # checks the inputs before any work
+    worlds = {e: build(e, cfg.world_seed, truth, cfg.route_fraction, cfg.reference) for e in envs}
+    if recorder is not None:
+        for w in worlds.values():
             recorder.world(w.key, w.sim.world, w.reference)
-    suite = Suite(work, model_path, known, truth, cfg.suite, world_of, log)
     results, n_done, total = Results(), 0, len(todo) * cfg.trials
     for env, method in todo:
         world: EvalWorld = worlds[env]

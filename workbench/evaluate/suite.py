@@ -27,9 +27,6 @@ from ..sim.scenarios import scenario
 from ..sim.simulate import SimConfig, Simulation, simulate
 from .worlds import ENV_SCENARIOS, EvalWorld
 
-NOVEL_ENVS = tuple(k for k in ENV_SCENARIOS if k != "1")  # where PATERN⁺ is evaluated (env 1 has nothing novel)
-
-
 def world_terrains() -> set[str]:
     """Every terrain the evaluation worlds contain."""
     return {t for name, _ in ENV_SCENARIOS.values() for t in
@@ -41,7 +38,6 @@ class SuiteConfig:
     seed: int = 0  # walks, experience recordings, training and adaptation derive from it
     walk_s: float = 20.0  # labeled daytime walk on each novel terrain, s (the paper added 8 trajectories each)
     experience_s: float = 25.0  # each of an environment's two experience recordings for PATERN⁺, s
-    shared_adaptation: bool = False  # one PATERN⁺ adapted on every environment's recordings (the quick run)
     train_epochs: int | None = None  # cap on training epochs of the baselines (the quick run); None: defaults
 
 
@@ -49,11 +45,8 @@ class Suite:
     """Builds each method's model on first use; artifacts whose inputs are unchanged are reused from `work`."""
 
     def __init__(self, work: Path, model_path: str, known: list[str], truth: Preferences, cfg: SuiteConfig,
-                 world_of: Callable[[str], EvalWorld], log: Callable[[str], None] | None = None):
-        """`world_of(key)` gives an environment's world: the baselines' data and a shared PATERN⁺ cover every
-        environment, whichever ones are being evaluated, so that a model is the same in any run."""
+                 log: Callable[[str], None] | None = None):
         self.work, self.model_path, self.known, self.truth, self.cfg = Path(work), model_path, known, truth, cfg
-        self.world_of = world_of
         self.log = log or (lambda msg: None)
         if self.work.exists() and not self.work.is_dir():
             raise WorkbenchError("--work must be a folder (or absent), not a file", self.work)
@@ -87,7 +80,7 @@ class Suite:
             return None
         if method == "patern-":
             return self.base
-        key = (method, "all" if method != "patern+" else ("shared" if self.cfg.shared_adaptation else world.key))
+        key = (method, world.key if method == "patern+" else "all")
         if key not in self._models:
             build = {"rca": self._rca, "fully_supervised": self._supervised, "patern+": self._adapted}[method]
             self._models[key] = build(world)
@@ -111,12 +104,11 @@ class Suite:
                                                         epochs=self.cfg.train_epochs, config=cfg))
 
     def _adapted(self, world: EvalWorld) -> PaternModel:
-        targets = [self.world_of(k) for k in NOVEL_ENVS] if self.cfg.shared_adaptation else [world]
-        sources = [str(p) for w in targets for p in self._experience(w)]
-        name = "patern+" if self.cfg.shared_adaptation else f"patern+-{world.key}"
+        sources = [str(p) for p in self._experience(world)]
+        name = f"patern+-{world.key}"
 
         def build() -> PaternModel:
-            self.log(f"adapting PATERN⁻ on {len(sources)} recording(s) of {', '.join(w.key for w in targets)}")
+            self.log(f"adapting PATERN⁻ on {len(sources)} recordings of environment {world.key}")
             plus, report = adapt(self.model_path, self.known, sources, AdaptConfig(seed=self.cfg.seed))
             if plus is None:
                 why = "no novel cluster could be extrapolated" if report["clusters"] else "nothing was novel"

@@ -45,21 +45,31 @@ class EvalWorld:
 
 def build(key: str, world_seed: int = 0, truth: Preferences = OPERATOR_TRUTH, route_fraction: float = 1.0,
           reference: ReferenceConfig = ReferenceConfig()) -> EvalWorld:
-    """The world of one environment. `route_fraction` < 1 puts the goal that far along the scenario's route
-    (the quick run's shorter routes)."""
+    """The world of one environment. `route_fraction` < 1 starts the robot that fraction from the end of the
+    scenario's route (the quick run's shorter routes); the goal stays the scenario's, so that the straight way
+    to it still leaves the path."""
     scenario, lighting = ENV_SCENARIOS[key]
     sim = plan(SimConfig(scenario, seed=world_seed, lighting=lighting))
     sc = sim.scenario
     route = np.asarray(sc.route, float)
-    heading = float(np.arctan2(*(route[1] - route[0])[::-1]))
-    start = (float(sc.start[0]), float(sc.start[1]), heading)  # set down on the path, facing along it
-    goal = tuple(float(g) for g in sc.goal) if route_fraction >= 1 else _along(route, route_fraction)
+    # Set down on the path, facing along it, as an operator would start a run.
+    start = _along(route, 1.0 - route_fraction) if route_fraction < 1 else (*map(float, sc.start[:2]),
+                                                                            _heading(route, 0.0))
+    goal = tuple(float(g) for g in sc.goal)
     rank = truth.rank
     return EvalWorld(key, lighting, sim, start, goal, reference_path(sim.world, start[:2], goal, rank, reference),
                      rank)
 
 
-def _along(route: np.ndarray, fraction: float) -> tuple[float, float]:
+def _along(route: np.ndarray, fraction: float) -> tuple[float, float, float]:
+    """(x, y, heading) of the point `fraction` of the way along a polyline."""
     seg = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))])
     s = fraction * seg[-1]
-    return float(np.interp(s, seg, route[:, 0])), float(np.interp(s, seg, route[:, 1]))
+    return float(np.interp(s, seg, route[:, 0])), float(np.interp(s, seg, route[:, 1])), _heading(route, fraction)
+
+
+def _heading(route: np.ndarray, fraction: float) -> float:
+    seg = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))])
+    i = min(int(np.searchsorted(seg, fraction * seg[-1], side="right")) - 1, len(route) - 2)
+    d = route[i + 1] - route[i]
+    return float(np.arctan2(d[1], d[0]))
