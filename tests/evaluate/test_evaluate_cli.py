@@ -51,6 +51,8 @@ def test_the_work_folder_is_reused(quick_tables, trained_model, known_datasets):
     (["--methods", "ganav"], ["unknown method", "ganav"]),
     (["--json", "out.txt"], ["--json", ".json"]),
     (["--trials", "0"], ["--trials"]),
+    (["--env", "1", "--methods", "patern+"], ["nothing to run", "environment 1"]),
+    (["--lighting", "night"], ["--lighting", "--env"]),
 ])
 def test_bad_arguments_are_one_line_errors(argv, fragments, trained_model, known_datasets, tmp_path):
     res = run("evaluate", "--model", trained_model, "--known", *known_datasets, "--work", tmp_path / "w", *argv)
@@ -59,6 +61,17 @@ def test_bad_arguments_are_one_line_errors(argv, fragments, trained_model, known
 
 def test_missing_model_is_a_one_line_error(known_datasets, tmp_path):
     one_line_error(run("evaluate", "--model", tmp_path / "nope", "--known", *known_datasets), "nope")
+
+
+def test_wrong_inputs_are_refused_before_any_trial(trained_model, known_datasets, make_recording, tmp_path):
+    args = ("--env", "1", "--methods", "geometric", "--model", trained_model)
+    one_line_error(run("evaluate", *args, "--known", trained_model), "not a workbench dataset")
+    unlabeled = tmp_path / "unlabeled"
+    assert run("ingest", make_recording("concrete"), "--out", unlabeled, "--quiet").returncode == 0
+    one_line_error(run("evaluate", *args, "--known", unlabeled), "labeled", str(unlabeled))
+    work = tmp_path / "work-file"
+    work.write_text("")
+    one_line_error(run("evaluate", *args, "--known", *known_datasets, "--work", work), "--work", "folder")
 
 
 def test_rrd_logs_every_closed_loop_step(trained_model, known_datasets, quick_tables, tmp_path):

@@ -104,6 +104,11 @@ def test_bad_inputs_get_one_line(walk, trained_model, make_recording, tmp_path, 
     assert out.read_bytes() == b"x"
     one_line_error(_cli("review", walk, "--model", trained_model, "--out", tmp_path / "q.rrd", "--rate", "0",
                         capsys=capsys), "--rate")
+    unlabeled = tmp_path / "unlabeled"
+    assert _cli("ingest", walk, "--out", unlabeled, "--quiet", capsys=capsys).returncode == 0
+    one_line_error(_cli("review", walk, "--model", trained_model, "--known", unlabeled, "--out", tmp_path / "u.rrd",
+                        capsys=capsys), "no labeled samples")
+    assert not (tmp_path / "u.rrd").exists()
 
 
 def test_a_recording_without_a_camera_topic_gets_one_line(walk, trained_model, tmp_path):

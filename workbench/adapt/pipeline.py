@@ -32,6 +32,10 @@ class AdaptConfig:
     seed: int = 0  # clustering and retraining
     novelty: N.NoveltyConfig = field(default_factory=N.NoveltyConfig)
     clusters: ClusterConfig = field(default_factory=ClusterConfig)
+    # Retrain on the new logs' familiar samples too (not novel; labeled with the known terrain nearest in Φ_pro,
+    # within μ): retrained from scratch, f_vis and u_vis would otherwise guess on ground PATERN⁻ judged right,
+    # e.g. night grass beside night pebbles, which then look alike to the new model.
+    keep_familiar: bool = True
 
 
 @dataclass
@@ -152,8 +156,13 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
             new_labels[members] = name
             groups[rank[dec.assigned_terrain]].append(name)
     report["needs_operator_label"] = [c["name"] for c in report["clusters"] if c["decision"] == "no_match"]
+    extrapolated = new_labels != ""
+    if cfg.keep_familiar:
+        familiar = _familiar(before.phi_pro, ~flagged, base.meta["clusters"]["pro"], cfg.mu)
+        new_labels[familiar != ""] = familiar[familiar != ""]
+        report["familiar"] = {t: int((familiar == t).sum()) for t in sorted(set(familiar.tolist()) - {""})}
     use = np.flatnonzero(new_labels != "")
-    if use.size == 0 or not retrain:
+    if not extrapolated.any() or not retrain:
         report["retrained"] = False
         return None, report
     agg = TrainingData(np.concatenate([kdata.patches, d.patches[use]]), np.concatenate([kdata.views, d.views[use]]),
@@ -182,8 +191,19 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     plus.meta["adaptation"] = {"base_model": model_path, "base_metrics": base.meta.get("metrics"),
                                "novel_sources": [{"source": n, "sha256": h} for n, h in zip(sources, novel.digests)],
                                "mu": cfg.mu, "calibration": cal.to_json(), "clusters": report["clusters"],
+                               "familiar": report.get("familiar", {}),
                                "metrics_before": report["metrics_before"], "metrics_after": report["metrics_after"]}
     return plus, report
+
+
+def _familiar(phi_pro: np.ndarray, candidates: np.ndarray, known_pro: dict[str, dict], mu: float) -> np.ndarray:
+    """Per sample: the known terrain nearest in Φ_pro within μ for the candidates, else ""."""
+    terrains = sorted(known_pro)
+    cents = np.array([known_pro[t]["centroid"] for t in terrains])
+    d = np.linalg.norm(phi_pro[:, None] - cents[None], axis=2)
+    near = d.argmin(1)
+    ok = candidates & (d[np.arange(len(d)), near] <= mu)
+    return np.where(ok, np.array(terrains, dtype=object)[near], "").astype(object)
 
 
 def format_report(report: dict) -> str:
@@ -204,6 +224,9 @@ def format_report(report: dict) -> str:
         lines.append(f"  {c['name']}: {c['reason']}; {ranges}")
     if report.get("needs_operator_label"):
         lines.append("needs an operator's label: " + ", ".join(report["needs_operator_label"]))
+    if report.get("familiar"):
+        lines.append("familiar samples retrained with their known terrain: "
+                     + ", ".join(f"{t} {n}" for t, n in report["familiar"].items()))
     for key in ("metrics_before", "metrics_after"):
         if key in report:
             m = report[key]
