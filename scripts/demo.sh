@@ -45,7 +45,7 @@ $WB inspect "$OUT/env2_night.mcap"
 echo
 echo "== closed-loop evaluation in the simulated worlds (quick: 1 trial, shorter routes; --paper-tables alone runs the full tables)"
 $WB evaluate --paper-tables --quick --model "$OUT/patern-" --known "$OUT/concrete" "$OUT/grass" "$OUT/marble_rocks" \
-  --work "$OUT/evaluate-work" --json "$OUT/tables.json" --force --quiet
+  --work "$OUT/evaluate-work" --json "$OUT/tables.json" --force
 
 echo
 echo "== done. Open the review with:  .venv/bin/rerun $OUT/review.rrd"

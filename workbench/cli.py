@@ -264,8 +264,23 @@ def cmd_review(args: argparse.Namespace) -> int:
         for note in s.notes:
             print(f"  note: {note}")
     if out is not None:
-        print(f"open it with: rerun {out}")
+        print(f"open it with: {_rerun_command()} {out}")
     return 0
+
+
+def _rerun_command() -> str:
+    """`rerun` if it is on PATH, else the viewer installed beside this Python (the project's .venv)."""
+    import shutil
+
+    if shutil.which("rerun"):
+        return "rerun"
+    beside = Path(sys.executable).parent / "rerun"
+    if not beside.exists():
+        return "rerun"
+    try:
+        return str(beside.absolute().relative_to(Path.cwd()))
+    except ValueError:
+        return str(beside)
 
 
 def build_parser() -> argparse.ArgumentParser:

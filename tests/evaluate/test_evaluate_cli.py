@@ -3,6 +3,7 @@ import json
 import pytest
 
 from tests.cli_helpers import one_line_error, run
+from tests.conftest import ROOT
 from workbench.evaluate.tables import ENVS, METHODS
 
 
@@ -63,11 +64,11 @@ def test_missing_model_is_a_one_line_error(known_datasets, tmp_path):
     one_line_error(run("evaluate", "--model", tmp_path / "nope", "--known", *known_datasets), "nope")
 
 
-def test_wrong_inputs_are_refused_before_any_trial(trained_model, known_datasets, make_recording, tmp_path):
+def test_wrong_inputs_are_refused_before_any_trial(trained_model, known_datasets, tmp_path):
     args = ("--env", "1", "--methods", "geometric", "--model", trained_model)
     one_line_error(run("evaluate", *args, "--known", trained_model), "not a workbench dataset")
     unlabeled = tmp_path / "unlabeled"
-    assert run("ingest", make_recording("concrete"), "--out", unlabeled, "--quiet").returncode == 0
+    assert run("ingest", ROOT / "recordings" / "concrete_day.mcap", "--out", unlabeled, "--quiet").returncode == 0
     one_line_error(run("evaluate", *args, "--known", unlabeled), "labeled", str(unlabeled))
     work = tmp_path / "work-file"
     work.write_text("")
