@@ -23,8 +23,9 @@ def test_walls_are_walked_around_and_enclosed_cells_are_unreachable():
     field = ctg.solve(np.ones(ctg.shape), blocked, (6.0, 1.0))
     start = ctg.lookup(np.array([[0.0, 1.0]]))[0]
     assert start > 2 * 6.0  # the way round the end of the wall, not through it
+    assert (field[blocked] == UNREACHABLE).all()
     ring = (np.abs(np.hypot(gx - 10, gy - 10) - 1.0) < 0.25)
-    field = ctg.solve(np.ones(ctg.shape), ring, (1.0, 1.0))
+    ctg.solve(np.ones(ctg.shape), ring, (1.0, 1.0))
     assert ctg.lookup(np.array([[10.0, 10.0]]))[0] == UNREACHABLE
 
 

@@ -3,7 +3,7 @@ fuse it into the world cost grid, plan, execute a short step, repeat until the g
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import cv2
@@ -89,6 +89,7 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
                             cfg.bev)
         frac = tile_valid_fraction(proj.valid, cfg.costmap)
         unknown = cfg.costmap.unknown_cost
+    one_step = replace(cfg.planner, horizon_s=cfg.control_dt, n_points=2)  # executing a command is an arc too
     v = w = 0.0
     path = [(x, y)]
     reached = False
@@ -113,16 +114,10 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
         if p.best < 0:  # boxed in: turn on the spot toward the goal
             v, w = 0.0, float(np.sign(np.angle(np.exp(1j * (np.arctan2(goal[1] - y, goal[0] - x) - yaw)))) or 1.0) \
                 * cfg.planner.w_max
-        step = rollout((x, y, yaw), np.array([[v, w]]), _one_step(cfg))[0, -1]
+        step = rollout((x, y, yaw), np.array([[v, w]]), one_step)[0, -1]
         x, y, yaw = (float(s) for s in step)
         path.append((x, y))
         if np.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_tolerance_m:
             reached = True
             break
     return Trial(np.asarray(path), reached, (k + 1) * cfg.control_dt)
-
-
-def _one_step(cfg: LoopConfig) -> PlannerConfig:
-    from dataclasses import replace
-
-    return replace(cfg.planner, horizon_s=cfg.control_dt, n_points=2)

@@ -9,6 +9,8 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from .. import __version__
 from ..models.preferences import Preferences
 from ..sim.camera import lighting
@@ -93,6 +95,4 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
 
 def hash_seed(seed: int, trial: int) -> int:
     """Trial k's seed: independent streams per (seed, k), the same for every method."""
-    import numpy as np
-
     return int(np.random.SeedSequence([seed, trial]).generate_state(1)[0])

@@ -51,11 +51,12 @@ class Suite:
         if self.work.exists() and not self.work.is_dir():
             raise WorkbenchError("--work must be a folder (or absent), not a file", self.work)
         self.base = load(model_path)
-        self._check_known()
+        self.known_terrains = self._check_known()
+        self._models: dict[tuple[str, str], PaternModel | None] = {}
         self.inputs = {"model": sha256(model_path), "known": [sha256(k) for k in known], "suite": asdict(cfg),
                        "truth": truth.to_json(), "workbench": __version__}
 
-    def _check_known(self) -> None:
+    def _check_known(self) -> set[str]:
         """The known datasets must be labeled, ranked by the truth, and the model's kind of data: found now,
         before any trial runs, rather than when the first baseline is built."""
         from ..adapt.pipeline import check_schema
@@ -71,7 +72,7 @@ class Suite:
         if unranked:
             raise WorkbenchError(f"the operator's ranking over the evaluation worlds has no place for "
                                  f"{', '.join(unranked)}", where)
-        self._models: dict[tuple[str, str], PaternModel | None] = {}
+        return labels
 
     # -- the models
     def model(self, method: str, world: EvalWorld) -> PaternModel | None:
@@ -94,10 +95,7 @@ class Suite:
 
     def _supervised(self, world: EvalWorld) -> PaternModel:
         data = [str(d) for d in self.known + self._walks()]
-        from ..datasets.reader import load as load_dataset
-
-        present = {t for t in load_dataset(data).labels if t is not None}
-        prefs = self.truth.restricted(present)
+        prefs = self.truth.restricted(self.known_terrains | world_terrains())  # the walks cover the rest
         cfg = config_of(self.base.meta)
         return self._cached("fully_supervised", {"data": data, "prefs": prefs.to_json()},
                             lambda: train_from_datasets(data, prefs, "operator truth (evaluate)", seed=self.cfg.seed,
@@ -122,10 +120,7 @@ class Suite:
     # -- what the simulated deployment records
     def _walks(self) -> list[Path]:
         """A labeled daytime walk on each terrain of the evaluation worlds that the known data lacks."""
-        from ..datasets.reader import load as load_dataset
-
-        known_terrains = {t for t in load_dataset([str(k) for k in self.known]).labels if t is not None}
-        novel = sorted(world_terrains() - known_terrains)
+        novel = sorted(world_terrains() - self.known_terrains)
         out = []
         for i, terrain in enumerate(novel):
             rec = self.work / "walks" / f"{terrain}.mcap"

@@ -73,9 +73,10 @@ def _fully_convolutional(model: PaternModel, cfg: CostMapConfig) -> int | None:
     step = f.pool * 4  # input pixels per feature of the second conv layer
     if cfg.stride_px % step:
         return None
-    with torch.no_grad():
-        out = f.features(torch.zeros(1, 3, cfg.tile_px, cfg.tile_px, dtype=torch.uint8))
-    return cfg.stride_px // step if out.shape[-2:] == (1, 1) else None
+    side = cfg.tile_px // f.pool
+    for conv in f.convs:  # valid 5x5 convolutions of stride 2: the tile must shrink to one feature
+        side = (side - conv.kernel_size[0]) // conv.stride[0] + 1
+    return cfg.stride_px // step if side == 1 else None
 
 
 @torch.no_grad()
