@@ -199,18 +199,27 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_adapt(args: argparse.Namespace) -> int:
-    from .adapt.pipeline import AdaptConfig, adapt, format_report
+    from .adapt.pipeline import AdaptConfig, adapt
+    from .adapt.report import format_report
+    from .models.preferences import read_preferences
 
     if not args.out and not args.dry_run:
         raise WorkbenchError("adapt needs --out MODEL_PLUS (or --dry-run)")
+    if args.heldout and not args.truth:
+        raise WorkbenchError("--heldout needs --truth PREFS.toml, the true ranking of the held-out terrains")
+    if args.truth and not args.heldout:
+        raise WorkbenchError("--truth goes with --heldout DATASET... (the labeled data it ranks)")
+    truth = read_preferences(args.truth) if args.truth else None
     out = Path(args.out) if args.out else None
     if out is not None:
         check_out(out, args.force)
     if args.report:
         check_out(Path(args.report), True)
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
-    cfg = AdaptConfig(mu=args.threshold, seed=args.seed)
-    plus, report = adapt(args.model, args.known, args.novel, cfg, log=log, retrain=not args.dry_run)
+    cfg = AdaptConfig(mu=args.threshold, seed=args.seed, rule=args.rule, feature_guard=not args.no_feature_guard,
+                      keep_familiar=not args.no_keep_familiar)
+    plus, report = adapt(args.model, args.known, args.novel, cfg, log=log, retrain=not args.dry_run,
+                         heldout=args.heldout, truth=truth)
     print(format_report(report))
     if args.dry_run:
         print("dry run: decisions only, no model written")
@@ -359,6 +368,17 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--report", help="also write the report as JSON here")
     a.add_argument("--threshold", type=float, default=1.0, help="μ: extrapolation distance in Φ_pro (default 1.0)")
     a.add_argument("--seed", type=int, default=0, help="random seed for clustering and retraining (default 0)")
+    a.add_argument("--rule", choices=("paper", "workbench"), default="workbench",
+                   help="paper: novel by (u_vis-u_pro)² alone, extrapolated within μ alone; workbench (default): "
+                        "also the Φ_vis distance, and the feature guard")
+    a.add_argument("--no-feature-guard", action="store_true",
+                   help="extrapolate within μ alone, without checking the features (the paper's rule has none)")
+    a.add_argument("--no-keep-familiar", action="store_true",
+                   help="retrain on the extrapolated novel samples only, not the new logs' familiar ones")
+    a.add_argument("--heldout", nargs="+", metavar="DATASET",
+                   help="labeled datasets adaptation never sees: both models are measured on them (needs --truth)")
+    a.add_argument("--truth", metavar="PREFS.toml",
+                   help="the true ranking of the held-out terrains (TOML, as train --preferences)")
     a.add_argument("--force", action="store_true", help="overwrite --out; write it even if nothing is novel")
     a.add_argument("--quiet", action="store_true", help="no progress")
     a.set_defaults(func=cmd_adapt)

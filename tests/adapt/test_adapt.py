@@ -9,42 +9,17 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
+from tests.adapt.conftest import ROOT
 from tests.cli_helpers import one_line_error, run
 from workbench.cli import main
 from workbench.datasets import load as load_dataset
 from workbench.models import load
 
-ROOT = Path(__file__).resolve().parents[2] / "recordings"
 EXPECT = {  # novel source -> the known terrain it must end up ranked as (None: no_match)
     "pebble_pavement": "concrete", "bush": "marble_rocks", "grass_night": "grass", "mud": None,
     "concrete_night": "concrete", "concrete_shadows": "concrete",
 }
-
-
-@pytest.fixture(scope="module")
-def novel_sources(make_recording, tmp_path_factory) -> dict[str, Path]:
-    """The committed novel sample logs, and simulated night, shadowed and fresh daylight recordings."""
-    root = tmp_path_factory.mktemp("novel")
-    out = {"pebble_pavement": ROOT / "pebble_pavement_day.mcap", "bush": ROOT / "bush_day.mcap",
-           "grass_night": ROOT / "grass_night.mcap", "mud": ROOT / "mud_day.mcap",
-           "concrete_night": make_recording("concrete", duration=12.0, seed=31, lighting="night"),
-           "concrete_shadows": make_recording("concrete", duration=12.0, seed=32, shadows=True),
-           "grass_fresh": make_recording("grass", duration=12.0, seed=33)}
-    for name, rec in out.items():  # ingest once here: the dry runs and the full run share them
-        assert main(["ingest", str(rec), "--out", str(root / name), "--quiet"]) == 0
-    return {name: root / name for name in out}
-
-
-@pytest.fixture(scope="module")
-def adapted(trained_model, known_datasets, novel_sources, tmp_path_factory):
-    out = tmp_path_factory.mktemp("plus") / "patern+"
-    report = out.with_name("report.json")
-    argv = ["adapt", str(trained_model), "--known", *map(str, known_datasets),
-            "--novel", *map(str, novel_sources.values()), "--out", str(out), "--report", str(report), "--quiet"]
-    assert main(argv) == 0
-    return out, json.loads(report.read_text())
 
 
 def ranked_as(report: dict, source: Path) -> tuple[str | None, str]:

@@ -27,6 +27,37 @@ def test_quick_paper_tables_have_every_cell(quick_tables):
             assert set(tables[metric][method]) == expected
     assert all(0 <= v <= 100 for m in tables["aligned_pct"].values() for v in m.values())
     assert tables["provenance"]["model"]["sha256"] and len(tables["per_trial"]) == 24
+    for t in tables["per_trial"]:  # the symmetric distance is the larger directed one
+        assert t["hausdorff_m"] == max(t["hausdorff_driven_to_ref_m"], t["hausdorff_ref_to_driven_m"])
+    titles = [line for line in res.stdout.splitlines() if line.startswith(("Table I", "Table II"))]
+    assert len(titles) == 2 and all("quick" in t for t in titles)
+
+
+def test_no_learned_model_is_degenerate(quick_tables):
+    _, t, _ = quick_tables
+    models = t["provenance"]["models"]
+    assert {"rca", "fully_supervised", "patern-"} <= set(models)
+    for name, m in models.items():
+        assert not m["degenerate"] and m["cost_spread"] >= 0.02, name
+        assert m["cost_spread"] == pytest.approx(max(m["cost_by_terrain"].values())
+                                                 - min(m["cost_by_terrain"].values()), abs=2e-4)
+    assert t["degenerate"] == {}
+
+
+def test_patern_plus_adapts_on_patern_minus_deployments(quick_tables):
+    _, t, _ = quick_tables
+    models = t["provenance"]["models"]
+    for env in ("2-D", "2-N", "3-D", "3-N"):
+        m = models[f"patern+-{env}-world0"]
+        assert m["adapted_in"] == {"env": env, "world_seed": 0}
+        assert len(m["deployments"]) == 2
+        for d in m["deployments"]:
+            assert "deployments" in d["recording"] and sum(d["walked_m"].values()) > 1.0
+        novel = {"2-D": "pebble_pavement", "2-N": "pebble_pavement", "3-D": "bush", "3-N": "bush"}[env]
+        walked = sum(d["walked_m"].get(novel, 0.0) for d in m["deployments"])
+        assert m["novel_walked_m"][novel] == pytest.approx(walked, abs=0.01)
+        oos = m["metrics_out_of_sample"]
+        assert oos["scope"] == "out-of-sample" and 0 <= oos["before"]["rank_acc_vis"] <= 1
 
 
 def test_quick_tables_show_the_papers_shape(quick_tables):
@@ -35,6 +66,30 @@ def test_quick_tables_show_the_papers_shape(quick_tables):
     assert al["patern-"]["1"] >= 95 and al["geometric"]["1"] < al["patern-"]["1"]
     # Adapted on the environments' own recordings, PATERN⁺ keeps to preferred ground where PATERN⁻ may not.
     assert all(al["patern+"][e] >= al["patern-"][e] - 5 for e in ("2-D", "2-N", "3-D", "3-N"))
+
+
+def test_ablations_and_a_held_out_world_are_rows_of_their_own(trained_model, known_datasets, quick_tables):
+    _, _, out = quick_tables
+    js = out / "ablations.json"
+    res = run("evaluate", "--env", "3", "--lighting", "night", "--methods", "patern-,patern+", "--quick",
+              "--ablations", "--adapt-world-seed", "1", "--model", trained_model, "--known", *known_datasets,
+              "--work", out / "work", "--json", js, "--quiet")
+    assert res.returncode == 0, res.stderr
+    t = json.loads(js.read_text())
+    rows = {"patern-", "patern+", "patern+/rule=paper", "patern+/no_guard", "patern+/no_familiar",
+            "patern+/no_jitter", "patern+/other_world"}
+    assert set(t["aligned_pct"]) == rows and all(set(v) == {"3-N"} for v in t["aligned_pct"].values())
+    for line in ("PATERN⁺ rule=paper", "PATERN⁺ no feature guard", "PATERN⁺ no keep_familiar",
+                 "PATERN⁺ no f_pro jitter", "PATERN⁺ adapted in world 1"):
+        assert line in res.stdout
+    models = t["provenance"]["models"]
+    assert models["patern+-3-N-world1"]["adapted_in"] == {"env": "3-N", "world_seed": 1}
+    assert t["provenance"]["adapt_worlds"]["3-N"]["world_seed"] == 1
+    # rule=paper decides by μ alone: no cluster is settled by the feature guard.
+    assert all("feature_guard" not in (c["decided_by"] or "")
+               for c in models["patern+_rule=paper-3-N-world0"]["clusters"])
+    assert all("feature_guard" not in (c["decided_by"] or "")
+               for c in models["patern+_no_guard-3-N-world0"]["clusters"])
 
 
 def test_the_work_folder_is_reused(quick_tables, trained_model, known_datasets):
@@ -54,6 +109,8 @@ def test_the_work_folder_is_reused(quick_tables, trained_model, known_datasets):
     (["--trials", "0"], ["--trials"]),
     (["--env", "1", "--methods", "patern+"], ["nothing to run", "environment 1"]),
     (["--lighting", "night"], ["--lighting", "--env"]),
+    (["--methods", "rca", "--ablations"], ["--ablations", "patern+"]),
+    (["--world-seed", "2", "--adapt-world-seed", "2"], ["--adapt-world-seed", "another"]),
 ])
 def test_bad_arguments_are_one_line_errors(argv, fragments, trained_model, known_datasets, tmp_path):
     res = run("evaluate", "--model", trained_model, "--known", *known_datasets, "--work", tmp_path / "w", *argv)

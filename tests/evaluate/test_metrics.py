@@ -1,4 +1,5 @@
-"""Trajectory metrics: symmetric Hausdorff distance, preference alignment, length."""
+"""Trajectory metrics: symmetric and directed Hausdorff distances, preference alignment, length, and scoring a
+trial that reached the goal as ending at it."""
 
 from __future__ import annotations
 
@@ -6,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.spatial.distance import directed_hausdorff
 
-from workbench.evaluate.metrics import (TrialMetrics, aligned_fraction, densify, hausdorff, path_length,
-                                        trial_metrics)
+from workbench.evaluate.metrics import (TrialMetrics, aligned_fraction, densify, directed_hausdorffs, hausdorff,
+                                        path_length, trial_metrics)
 from workbench.sim.world import Region, World, build_world
 
 RANK = {"concrete": 0, "grass": 1}
@@ -97,3 +98,54 @@ def test_trial_metrics(world):
     assert m.hausdorff_m == pytest.approx(hausdorff(path, ref))
     assert m.aligned_pct == pytest.approx(50.0, abs=2.0)
     assert m.path_length_m == pytest.approx(3.0) and m.duration_s == 12.5 and m.reached_goal is False
+    assert m.hausdorff_m == max(m.hausdorff_driven_to_ref_m, m.hausdorff_ref_to_driven_m)
+    # Not reached: the goal is not appended, so the metrics are the driven path's own.
+    late = trial_metrics(path, ref, world, RANK, reached_goal=False, duration_s=12.5, goal=(3.0, 0.5))
+    assert (late.hausdorff_m, late.path_length_m) == (m.hausdorff_m, m.path_length_m)
+
+
+# An L-shaped reference over both terrains, ending at the goal; the trial's goal tolerance is 0.6 m.
+REF = np.array([(0.2, 0.8), (2.5, 0.8), (2.5, 1.8)])
+GOAL = tuple(REF[-1])
+
+
+def test_reached_goal_is_scored_as_ending_at_it(world):
+    short = np.array([REF[0], REF[1], (2.5, 1.25)])  # the reference exactly, stopped 0.55 m short of the goal
+    assert np.hypot(*(short[-1] - GOAL)) == pytest.approx(0.55)
+    m = trial_metrics(short, REF, world, RANK, reached_goal=True, duration_s=10.0, goal=GOAL)
+    assert m.hausdorff_m < 0.06 and m.hausdorff_ref_to_driven_m < 0.06 and m.hausdorff_driven_to_ref_m < 0.06
+    assert m.aligned_pct == 100.0
+    assert m.path_length_m == pytest.approx(path_length(REF))
+    # Scored as driven, the end gap floors the distance from the reference: the floor the rule removes.
+    floor = trial_metrics(short, REF, world, RANK, reached_goal=True, duration_s=10.0)
+    assert floor.hausdorff_m == pytest.approx(0.55, abs=0.03)
+    assert floor.hausdorff_ref_to_driven_m == pytest.approx(0.55, abs=0.03) and floor.hausdorff_driven_to_ref_m < 1e-9
+    assert floor.path_length_m == pytest.approx(path_length(REF) - 0.55)
+
+
+def test_sideways_offset_is_seen_in_both_directions(world):
+    ref = np.array([(0.5, 0.5), (3.5, 0.5)])
+    to_ref, from_ref = directed_hausdorffs(ref + (0.0, 0.3), ref)
+    assert to_ref == pytest.approx(0.3, abs=1e-9) and from_ref == pytest.approx(0.3, abs=1e-9)
+    m = trial_metrics(ref + (0.0, 0.3), ref, world, RANK, reached_goal=False, duration_s=1.0)
+    assert m.hausdorff_driven_to_ref_m == pytest.approx(0.3, abs=1e-9)
+    assert m.hausdorff_ref_to_driven_m == pytest.approx(0.3, abs=1e-9) and m.hausdorff_m == pytest.approx(0.3)
+
+
+def test_short_path_on_a_long_reference(world):
+    ref = np.array([(0.0, 0.5), (3.5, 0.5)])
+    m = trial_metrics(np.array([(0.0, 0.5), (1.0, 0.5)]), ref, world, RANK, reached_goal=False, duration_s=1.0)
+    assert m.hausdorff_driven_to_ref_m < 1e-9  # it lies on the reference...
+    assert m.hausdorff_ref_to_driven_m == pytest.approx(2.5)  # ...which goes on without it
+    assert m.hausdorff_m == pytest.approx(2.5)
+
+
+def test_symmetric_is_the_larger_directed_distance(world):
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        a, b = rng.uniform(0, 2, (rng.integers(1, 6), 2)), rng.uniform(0, 2, (rng.integers(1, 6), 2))
+        to_b, to_a = directed_hausdorffs(a, b)
+        assert hausdorff(a, b) == hausdorff(b, a) == max(to_b, to_a)
+        assert directed_hausdorffs(b, a) == (to_a, to_b)
+        m = trial_metrics(a, b, world, RANK, reached_goal=True, duration_s=1.0, goal=b[-1])
+        assert m.hausdorff_m == max(m.hausdorff_driven_to_ref_m, m.hausdorff_ref_to_driven_m)

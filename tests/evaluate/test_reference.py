@@ -1,4 +1,5 @@
-"""The human reference path: preferred terrain followed, obstacles avoided, errors for impossible goals."""
+"""The human reference path: preferred terrain followed, obstacles avoided, errors for impossible goals, and one
+search from the goal serving every start."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 from workbench.evaluate.metrics import aligned_fraction, densify, hausdorff
-from workbench.evaluate.reference import ReferenceConfig, path_cost, reference_path
+from workbench.evaluate.reference import ReferenceConfig, ReferenceField, path_cost, reference_path
 from workbench.sim.simulate import SimConfig, plan
 from workbench.sim.world import World
 
@@ -144,3 +145,58 @@ def test_fast_on_an_env_world(worlds):
         reference_path(world, START, GOAL, RANK)
         best = min(best, time.perf_counter() - t0)
     assert best <= 1.0
+
+
+def _jittered(n: int, seed: int = 0) -> list[tuple[float, float]]:
+    """Trial starts: the world's start jittered by 0.15 m s.d., as the closed-loop trials are."""
+    return [tuple(p) for p in np.add(START, np.random.default_rng(seed).normal(0.0, 0.15, (n, 2)))]
+
+
+def test_field_serves_every_start(worlds):
+    world = worlds["env2"]
+    field = ReferenceField(world, GOAL, RANK)
+    # A cell centre (START), jittered starts, one joined straight to the goal, and the goal itself.
+    near_goal = (GOAL[0] - 0.1, GOAL[1] + 0.05)
+    for start in [START, *_jittered(5), (7.3, 2.9), near_goal, GOAL]:
+        path, fresh = field.path_from(start), reference_path(world, start, GOAL, RANK)
+        assert tuple(path[0]) == tuple(start) and tuple(path[-1]) == GOAL
+        assert path_cost(path, world, RANK) == pytest.approx(path_cost(fresh, world, RANK), rel=1e-9, abs=1e-12)
+        assert np.isfinite(field.cost_from(start))
+    assert field.path_from(near_goal).tolist() == [list(near_goal), list(GOAL)]
+    assert field.cost_from(GOAL) == 0.0
+
+
+def test_field_costs_are_symmetric(worlds):
+    # Starts are joined to the grid outside the search, goals inside it, by the same rule: swapping the two
+    # must give the same cost, which checks the one against the other.
+    world = worlds["env3"]
+    ends = [START, (11.0, 3.0), (11.0, 7.0), *_jittered(2, seed=1)]
+    fields = {e: ReferenceField(world, e, RANK) for e in ends}
+    for a in ends:
+        for b in ends:
+            assert fields[a].cost_from(b) == pytest.approx(fields[b].cost_from(a), rel=1e-9)
+
+
+def test_field_errors():
+    angles = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    world = _toy([(2.0 + 0.6 * np.cos(a), 1.0 + 0.6 * np.sin(a), 0.2) for a in angles])  # a ring of trees
+    rank, cfg = {"concrete": 0, "grass": 0}, ReferenceConfig(robot_radius=0.1)
+    with pytest.raises(ValueError, match="unreachable"):
+        ReferenceField(world, (2.6, 1.0), rank, cfg)  # the goal inside a tree
+    field = ReferenceField(world, (2.0, 1.0), rank, cfg)  # walled in by the ring
+    assert field.cost_from((0.2, 0.2)) == float("inf")
+    with pytest.raises(ValueError, match="unreachable from start"):
+        field.path_from((0.2, 0.2))
+    with pytest.raises(ValueError, match="outside the world"):
+        field.path_from((0.2, -5.0))
+    assert field.path_from((2.1, 1.1)).shape[1] == 2  # inside the ring it is reachable
+
+
+def test_path_from_is_fast(worlds):
+    field = ReferenceField(worlds["env3"], GOAL, RANK)
+    best = float("inf")
+    for start in _jittered(5):  # the fastest of five, so a busy machine does not fail it
+        t0 = time.perf_counter()
+        field.path_from(start)
+        best = min(best, time.perf_counter() - t0)
+    assert best <= 0.05

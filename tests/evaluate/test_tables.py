@@ -13,7 +13,8 @@ from workbench.evaluate.tables import ENVS, METHOD_NAMES, METHODS, Results, form
 
 
 def _m(h: float, a: float, ok: bool = True) -> TrialMetrics:
-    return TrialMetrics(hausdorff_m=h, aligned_pct=a, reached_goal=ok, path_length_m=20.0 + h, duration_s=30.0)
+    return TrialMetrics(hausdorff_m=h, hausdorff_driven_to_ref_m=h, hausdorff_ref_to_driven_m=h / 2, aligned_pct=a,
+                        reached_goal=ok, path_length_m=20.0 + h, duration_s=30.0)
 
 
 @pytest.fixture
@@ -39,8 +40,10 @@ def _rows(text: str, title: str) -> dict[str, list[str]]:
 
 def test_summary_keys_and_means(results):
     s = summary(results)
-    assert set(s) == {"hausdorff_m", "aligned_pct", "reached_goal", "path_length_m", "trials"}
-    assert s["trials"] == 2
+    assert set(s) == {"hausdorff_m", "hausdorff_driven_to_ref_m", "hausdorff_ref_to_driven_m", "aligned_pct",
+                      "reached_goal", "path_length_m", "trials", "degenerate"}
+    assert s["trials"] == 2 and s["degenerate"] == {}
+    assert s["hausdorff_ref_to_driven_m"]["geometric"]["2-D"] == pytest.approx(0.525)
     assert s["hausdorff_m"]["geometric"]["2-D"] == pytest.approx(1.05)
     assert s["aligned_pct"]["rca"]["3-N"] == pytest.approx(91.1)
     assert s["reached_goal"]["geometric"]["1"] == 0.5 and s["reached_goal"]["patern-"]["1"] == 1.0
@@ -98,12 +101,39 @@ def test_tables_only_show_methods_run():
 def test_csv_round_trip(results):
     rows = list(csv.DictReader(io.StringIO(to_csv(results))))
     assert len(rows) == 2 * (len(METHODS) * len(ENVS) - 1)
-    assert list(rows[0]) == ["method", "env", "trial", "hausdorff_m", "aligned_pct", "reached_goal",
-                             "path_length_m", "duration_s"]
+    assert list(rows[0]) == ["method", "env", "trial", "hausdorff_m", "hausdorff_driven_to_ref_m",
+                             "hausdorff_ref_to_driven_m", "aligned_pct", "reached_goal", "path_length_m", "duration_s"]
     assert [(r["method"], r["env"], r["trial"]) for r in rows[:3]] == [("geometric", "1", "0"),
                                                                       ("geometric", "1", "1"),
                                                                       ("geometric", "2-D", "0")]
     first = rows[1]
     assert float(first["hausdorff_m"]) == 1.1 and float(first["aligned_pct"]) == 90.2
+    assert float(first["hausdorff_ref_to_driven_m"]) == 0.55
     assert first["reached_goal"] == "False" and float(first["duration_s"]) == 30.0
     assert to_csv(results) == to_csv(results)
+
+
+def test_a_degenerate_model_prints_as_such_and_takes_no_star(results):
+    results.mark_degenerate("rca", "2-D")
+    results.mark_degenerate("patern-", "1")
+    s = summary(results)
+    assert s["degenerate"] == {"rca": ["2-D"], "patern-": ["1"]}
+    text = format_tables(s)
+    al = _rows(text, "Mean trajectory percentage aligned with operator preferences")
+    assert al["RCA"][1] == "degenerate" and al["PATERN⁻"][0] == "degenerate"
+    # The best real number in env 1 is starred instead: Fully-Supervised (92.1 %) beats RCA and geometric.
+    assert al["Fully-Supervised"][0].endswith("*") and al["RCA"][0] == "91.1%"
+    assert "degenerate: the model's mean cost spans less than 0.02" in text
+
+
+def test_quick_tables_say_so_and_extra_rows_have_names(results):
+    results.add("patern+/rule=paper", "2-D", _m(0.9, 50.0))
+    results.add("patern+/other_world", "3-N", _m(0.4, 99.0))
+    text = format_tables(summary(results), quick=True, names={"patern+/other_world": "PATERN⁺ adapted in world 7"})
+    titles = [line for line in text.splitlines() if line.startswith(("Table", "Goal"))]
+    assert len(titles) == 3 and all("quick" in t for t in titles)
+    al = _rows(text, "Mean trajectory percentage aligned with operator preferences")
+    assert al["PATERN⁺ rule=paper"] == ["-", "50.0%", "-", "-", "-"]
+    assert al["PATERN⁺ adapted in world 7"][4] == "99.0%"
+    assert list(al)[-2:] == ["PATERN⁺ rule=paper", "PATERN⁺ adapted in world 7"]
+    assert "quick" not in format_tables(summary(results))

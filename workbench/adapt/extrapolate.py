@@ -47,21 +47,30 @@ class Decision:
     decision: str  # "extrapolated" or "no_match"
     assigned_terrain: str | None
     reason: str
+    decided_by: str  # the test that rejected it ("mu", "feature_guard"), or those that accepted it ("mu+feature_guard")
 
 
-def decide(phi_pro: np.ndarray, x: np.ndarray, known_pro: dict[str, dict], feel: FeelReference, mu: float) -> Decision:
-    """The decision for one novel cluster: its φ_pro and normalised features (N, .)."""
+def decide(phi_pro: np.ndarray, x: np.ndarray, known_pro: dict[str, dict], feel: FeelReference, mu: float,
+           guard: bool = True) -> Decision:
+    """The decision for one novel cluster: its φ_pro and normalised features (N, .). `guard=False` is the paper's
+    rule, μ alone (the feature distance is still measured, for the report)."""
     c = phi_pro.mean(0)
     dists = {t: float(np.linalg.norm(c - np.asarray(k["centroid"]))) for t, k in sorted(known_pro.items())}
     nearest = min(dists, key=dists.get)
     fd = feel.distance(x.mean(0), feel.centroids[feel.terrains.index(nearest)]) if nearest in feel.terrains else np.inf
-    guard = feel.guard(nearest) if nearest in feel.terrains else 0.0
+    limit = feel.guard(nearest) if nearest in feel.terrains else 0.0
+    seen = (nearest, dists[nearest], dists, fd, limit)
     if dists[nearest] > mu:
-        return Decision(nearest, dists[nearest], dists, fd, guard, "no_match", None,
-                        f"nearest known cluster {nearest} is {dists[nearest]:.2f} away in Φ_pro, beyond μ = {mu:g}")
-    if fd > guard:
-        return Decision(nearest, dists[nearest], dists, fd, guard, "no_match", None,
+        return Decision(*seen, "no_match", None,
+                        f"nearest known cluster {nearest} is {dists[nearest]:.2f} away in Φ_pro, beyond μ = {mu:g}",
+                        "mu")
+    if not guard:
+        return Decision(*seen, "extrapolated", nearest,
+                        f"feels like {nearest}: {dists[nearest]:.2f} in Φ_pro (μ = {mu:g}; feature guard off)", "mu")
+    if fd > limit:
+        return Decision(*seen, "no_match", None,
                         f"within μ of {nearest} in Φ_pro, but its features are {fd:.2f} from {nearest}'s, beyond "
-                        f"{guard:.2f}: f_pro never saw anything like it")
-    return Decision(nearest, dists[nearest], dists, fd, guard, "extrapolated", nearest,
-                    f"feels like {nearest}: {dists[nearest]:.2f} in Φ_pro (μ = {mu:g}), features {fd:.2f} (≤ {guard:.2f})")
+                        f"{limit:.2f}: f_pro never saw anything like it", "feature_guard")
+    return Decision(*seen, "extrapolated", nearest,
+                    f"feels like {nearest}: {dists[nearest]:.2f} in Φ_pro (μ = {mu:g}), features {fd:.2f} "
+                    f"(≤ {limit:.2f})", "mu+feature_guard")

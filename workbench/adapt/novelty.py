@@ -78,15 +78,38 @@ def calibrate(model: PaternModel, sc: Scores, labels: np.ndarray, source, time_s
     return Calibration(max(tau_u, 1e-4), cents, np.array(radius), terrains)
 
 
-def flag(sc: Scores, cal: Calibration, source: np.ndarray, time_s: np.ndarray, cfg: NoveltyConfig) -> np.ndarray:
-    """Novel samples: either smoothed score over its threshold, in stretches of at least `min_stretch`."""
-    su = smooth(sc.disagreement, source, time_s, cfg.smooth)
-    sv = smooth(sc.vis_distance, source, time_s, cfg.smooth)
-    novel = (su > cal.tau_u) | (sv > cfg.factor)
-    for s, a, b in stretches(novel, source, time_s):
-        if b - a < cfg.min_stretch:
-            novel[_order(source, time_s, s)[a:b]] = False
-    return novel
+SIGNALS = ("utility_gap", "vis_distance")  # the paper's (u_vis − u_pro)², and the distance in Φ_vis
+RULES = {"paper": ("utility_gap",), "workbench": SIGNALS}  # the signals each rule flags a sample by
+
+
+def over_threshold(sc: Scores, cal: Calibration, source: np.ndarray, time_s: np.ndarray,
+                   cfg: NoveltyConfig) -> dict[str, np.ndarray]:
+    """Per signal: its smoothed score over its threshold, before short stretches are dropped."""
+    return {"utility_gap": smooth(sc.disagreement, source, time_s, cfg.smooth) > cal.tau_u,
+            "vis_distance": smooth(sc.vis_distance, source, time_s, cfg.smooth) > cfg.factor}
+
+
+def flag_by_signal(sc: Scores, cal: Calibration, source: np.ndarray, time_s: np.ndarray,
+                   cfg: NoveltyConfig) -> dict[str, np.ndarray]:
+    """What each signal flags on its own, in stretches of at least `min_stretch`."""
+    return {k: drop_short(m, source, time_s, cfg.min_stretch)
+            for k, m in over_threshold(sc, cal, source, time_s, cfg).items()}
+
+
+def flag(sc: Scores, cal: Calibration, source: np.ndarray, time_s: np.ndarray, cfg: NoveltyConfig,
+         rule: str = "workbench") -> np.ndarray:
+    """Novel samples: any of the rule's smoothed scores over its threshold, in stretches of at least
+    `min_stretch` (the stretch is taken of the combined mask, so two signals can make one stretch)."""
+    over = over_threshold(sc, cal, source, time_s, cfg)
+    return drop_short(np.logical_or.reduce([over[k] for k in RULES[rule]]), source, time_s, cfg.min_stretch)
+
+
+def drop_short(mask: np.ndarray, source: np.ndarray, time_s: np.ndarray, min_stretch: int) -> np.ndarray:
+    out = mask.copy()
+    for s, a, b in stretches(mask, source, time_s):
+        if b - a < min_stretch:
+            out[_order(source, time_s, s)[a:b]] = False
+    return out
 
 
 def _order(source, time_s, s) -> np.ndarray:

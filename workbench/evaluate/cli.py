@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..cliutil import check_out, progress_bar, write_atomic
 from ..errors import WorkbenchError
-from .names import ENVS, METHODS
+from .names import CROSS_WORLD, ENVS, METHODS
 
 
 def add_parser(sub) -> None:
@@ -29,13 +29,21 @@ def add_parser(sub) -> None:
     e.add_argument("--trials", type=int, help="trials per method and environment (default 5; --quick: 1)")
     e.add_argument("--paper-tables", action="store_true", help="every environment and method: the full tables")
     e.add_argument("--quick", action="store_true",
-                   help="reduced run for CI: 1 trial, the last 60%% of each route, shorter recordings and training")
+                   help="reduced run for CI: 1 trial, shorter routes (each still meeting every terrain of its world), "
+                        "shorter labeled walks; training and adaptation as in the full run")
     e.add_argument("--work", default="out/evaluate-work",
                    help="folder for the recordings, datasets and models evaluation builds (reused when unchanged)")
     e.add_argument("--json", help="write the summary, every trial and the provenance as JSON")
     e.add_argument("--csv", help="write one row per trial as CSV")
     e.add_argument("--rrd", help="log every trial (frames, cost maps, plans, reference) to a rerun .rrd file")
     e.add_argument("--seed", type=int, default=0, help="trial seeds derive from it")
+    e.add_argument("--world-seed", type=int, default=0,
+                   help="the worlds' layout detail and textures (default 0); PATERN⁺ adapts in the world scored")
+    e.add_argument("--adapt-world-seed", type=int, metavar="SEED",
+                   help="also score PATERN⁺ adapted on deployments in the world of this seed (its own row)")
+    e.add_argument("--ablations", action="store_true",
+                   help="also score PATERN⁺ with each deviation from the paper undone: rule=paper, no feature "
+                        "guard, no keep_familiar, no f_pro jitter (a row each)")
     e.add_argument("--force", action="store_true", help="overwrite --json, --csv and --rrd")
     e.add_argument("--quiet", action="store_true", help="no progress")
     e.set_defaults(func=cmd_evaluate)
@@ -68,6 +76,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise WorkbenchError(f"unknown method(s) {', '.join(bad) or '(none given)'}; choose from {', '.join(METHODS)}")
     if args.paper_tables and args.methods != ",".join(METHODS):
         raise WorkbenchError("--paper-tables runs every method; drop --methods")
+    if (args.ablations or args.adapt_world_seed is not None) and "patern+" not in methods:
+        raise WorkbenchError("--ablations and --adapt-world-seed add PATERN⁺ rows; include patern+ in --methods")
     if not cells(envs, methods):
         raise WorkbenchError("nothing to run: PATERN⁺ is not evaluated in environment 1 (nothing there is novel)")
     for opt, suffix in (("json", ".json"), ("csv", ".csv"), ("rrd", ".rrd")):
@@ -79,7 +89,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     for p in [args.model, *args.known]:
         if not Path(p).exists():
             raise WorkbenchError("no such model or dataset", p)
-    cfg = EvaluateConfig(seed=args.seed)
+    cfg = EvaluateConfig(seed=args.seed, world_seed=args.world_seed, adapt_world_seed=args.adapt_world_seed,
+                         ablations=args.ablations)
     cfg = quick(cfg) if args.quick else cfg
     if args.trials is not None:
         cfg = replace(cfg, trials=args.trials)
@@ -114,7 +125,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if recorder is not None:
         recorder.close()
     s = summary(results)
-    print(format_tables(s))
+    names = {CROSS_WORLD: f"PATERN⁺ adapted in world {args.adapt_world_seed}"}
+    print(format_tables(s, quick=args.quick, names=names))
     if log is not None:
         log(f"{sum(len(v) for v in results.trials.values())} trials in {provenance['wall_s']:.0f} s "
             f"(recordings, datasets and models in {args.work})")

@@ -43,9 +43,11 @@ class LoopConfig:
 
 @dataclass
 class Trial:
-    path: np.ndarray  # (T, 2) executed positions, world m, one per control step (start included)
+    path: np.ndarray  # (T + 1, 2) executed positions, world m, one per control step (start included)
     reached_goal: bool
     duration_s: float  # simulated time until the goal or the timeout
+    start: tuple[float, float, float]  # the jittered start pose (x, y, yaw) the trial drove from
+    commands: np.ndarray  # (T, 2) the (v, ω) executed at each control step: the deployment, replayable
 
 
 class StepRecorder(Protocol):
@@ -91,7 +93,8 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
         unknown = cfg.costmap.unknown_cost
     one_step = replace(cfg.planner, horizon_s=cfg.control_dt, n_points=2)  # executing a command is an arc too
     v = w = 0.0
-    path = [(x, y)]
+    start_pose = (x, y, yaw)
+    path, commands = [(x, y)], []
     reached = False
     k = 0
     for k in range(n_max):
@@ -117,7 +120,8 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
         step = rollout((x, y, yaw), np.array([[v, w]]), one_step)[0, -1]
         x, y, yaw = (float(s) for s in step)
         path.append((x, y))
+        commands.append((v, w))
         if np.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_tolerance_m:
             reached = True
             break
-    return Trial(np.asarray(path), reached, (k + 1) * cfg.control_dt)
+    return Trial(np.asarray(path), reached, (k + 1) * cfg.control_dt, start_pose, np.asarray(commands, float))

@@ -1,5 +1,5 @@
-"""Trajectory metrics of a closed-loop trial against the human reference: Hausdorff distance, preference
-alignment, length."""
+"""Trajectory metrics of a closed-loop trial against the human reference: Hausdorff distances (symmetric and
+both directed), preference alignment, length."""
 
 from __future__ import annotations
 
@@ -41,13 +41,19 @@ def path_length(path) -> float:
     return float(np.hypot(*np.diff(p, axis=0).T).sum()) if len(p) > 1 else 0.0
 
 
+def directed_hausdorffs(a, b) -> tuple[float, float]:
+    """(farthest point of `a` from `b`, farthest point of `b` from `a`), m, with both polylines resampled to
+    ≤ 5 cm spacing. The first is zero for a short path lying on a long reference; the second is not."""
+    da, db = densify(a), densify(b)
+    return float(directed_hausdorff(da, db)[0]), float(directed_hausdorff(db, da)[0])
+
+
 def hausdorff(a, b) -> float:
     """Symmetric Hausdorff distance between two polylines, m: the farthest any point of either lies from
     the other, with both resampled to ≤ 5 cm spacing."""
-    da, db = densify(a), densify(b)
     # Both directions: the original paper code called directed_hausdorff twice with the same argument order,
     # so it reported only the directed distance, which is zero for a short path lying on a long reference.
-    return float(max(directed_hausdorff(da, db)[0], directed_hausdorff(db, da)[0]))
+    return max(directed_hausdorffs(a, b))
 
 
 def label_ranks(world: World, rank: dict[str, int]) -> np.ndarray:
@@ -84,7 +90,9 @@ def aligned_fraction(path, reference, world: World, rank: dict[str, int]) -> flo
 
 @dataclass
 class TrialMetrics:
-    hausdorff_m: float  # symmetric Hausdorff distance to the human reference, m
+    hausdorff_m: float  # symmetric Hausdorff distance to the human reference, m: the larger directed one
+    hausdorff_driven_to_ref_m: float  # farthest point of the driven path from the reference, m
+    hausdorff_ref_to_driven_m: float  # farthest point of the reference from the driven path, m
     aligned_pct: float  # preference-aligned share of the distance travelled, 0-100
     reached_goal: bool  # the trial ended within tolerance of the goal
     path_length_m: float  # distance travelled, m
@@ -92,7 +100,18 @@ class TrialMetrics:
 
 
 def trial_metrics(path, reference, world: World, rank: dict[str, int], reached_goal: bool,
-                  duration_s: float) -> TrialMetrics:
-    """All metrics of one trial's driven `path` against the `reference` path in `world`."""
-    return TrialMetrics(hausdorff(path, reference), 100.0 * aligned_fraction(path, reference, world, rank),
-                        bool(reached_goal), path_length(path), float(duration_s))
+                  duration_s: float, goal=None) -> TrialMetrics:
+    """All metrics of one trial's driven `path` against the `reference` path in `world`.
+
+    A trial that reached the goal is scored as ending at the goal: when `reached_goal` is true and `goal` is
+    given, the goal point is appended to the driven path before every metric (Hausdorff distances, alignment
+    and length). The reference ends exactly at the goal while a trial stops anywhere within the goal
+    tolerance, so without this the distance could never fall below that end gap. A trial that did not reach
+    the goal, or one scored without `goal`, is scored as driven.
+    """
+    p = _points(path)
+    if reached_goal and goal is not None:
+        p = np.vstack([p, np.asarray(goal, float).reshape(-1)[:2]])
+    to_ref, from_ref = directed_hausdorffs(p, reference)
+    return TrialMetrics(max(to_ref, from_ref), to_ref, from_ref, 100.0 * aligned_fraction(p, reference, world, rank),
+                        bool(reached_goal), path_length(p), float(duration_s))

@@ -58,71 +58,112 @@ def _clear(p: np.ndarray, q: np.ndarray, world: World, cfg: ReferenceConfig) -> 
     return ok
 
 
-def reference_path(world: World, start: tuple[float, float], goal: tuple[float, float], rank: dict[str, int],
-                   cfg: ReferenceConfig = ReferenceConfig()) -> np.ndarray:
-    """The cheapest path from `start` to `goal`, (N, 2) world xy in m, both ends included exactly.
+def _check_end(name: str, pt: np.ndarray, world: World, cfg: ReferenceConfig) -> None:
+    """Raise ValueError when a path end lies outside the world or inside an inflated tree."""
+    xmin, ymin, xmax, ymax = world.extent()
+    if not (xmin - _TOL <= pt[0] <= xmax + _TOL and ymin - _TOL <= pt[1] <= ymax + _TOL):
+        raise ValueError(f"{name} ({pt[0]:g}, {pt[1]:g}) is outside the world "
+                         f"[{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m")
+    if not _clear(pt[None], pt[None], world, cfg)[0]:
+        raise ValueError(f"{name} ({pt[0]:g}, {pt[1]:g}) is unreachable: it lies within an obstacle "
+                         f"inflated by the robot radius {cfg.robot_radius:g} m")
+
+
+class ReferenceField:
+    """Cheapest paths to one goal from every start: one Dijkstra from `goal` over the reference grid.
 
     `rank` maps terrain names to the operator's preference (0 = most preferred). The labels are sampled at
     the centres of a `cfg.cell_m` grid; an edge between two cells costs its length times the mean of their
-    per-metre costs, and edges passing within radius + robot_radius of a tree are removed. Raises ValueError
-    when start or goal lie outside the world or the goal cannot be reached.
+    per-metre costs, and edges passing within radius + robot_radius of a tree are removed. The goal, and each
+    start asked for, are joined to the grid cells within 1.5 cells of them (and to each other when that
+    close), so both ends appear exactly. Raises ValueError when the goal lies outside the world or in a tree.
     """
-    label_cost = _label_costs(world, rank, cfg)
-    xmin, ymin, xmax, ymax = world.extent()
-    s, g = np.asarray(start, float)[:2], np.asarray(goal, float)[:2]
-    for name, pt in (("start", s), ("goal", g)):
-        if not (xmin - _TOL <= pt[0] <= xmax + _TOL and ymin - _TOL <= pt[1] <= ymax + _TOL):
-            raise ValueError(f"{name} ({pt[0]:g}, {pt[1]:g}) is outside the world "
-                             f"[{xmin:g}, {xmax:g}] x [{ymin:g}, {ymax:g}] m")
-        if not _clear(pt[None], pt[None], world, cfg)[0]:
-            raise ValueError(f"{name} ({pt[0]:g}, {pt[1]:g}) is unreachable: it lies within an obstacle "
-                             f"inflated by the robot radius {cfg.robot_radius:g} m")
-    if np.array_equal(s, g):
-        return np.stack([s, g])
 
-    step = cfg.cell_m
-    nx, ny = int(np.floor((xmax - xmin) / step + 1e-9)) + 1, int(np.floor((ymax - ymin) / step + 1e-9)) + 1
-    xs, ys = xmin + step * np.arange(nx), ymin + step * np.arange(ny)
-    gx, gy = np.meshgrid(xs, ys)
-    cost = label_cost[world.label_at(gx, gy)].ravel()
-    node_xy = np.stack([gx.ravel(), gy.ravel()], 1)
-    ids = np.arange(nx * ny).reshape(ny, nx)
+    def __init__(self, world: World, goal: tuple[float, float], rank: dict[str, int],
+                 cfg: ReferenceConfig = ReferenceConfig()):
+        self.world, self.cfg = world, cfg
+        self.label_cost = _label_costs(world, rank, cfg)
+        self.goal = np.asarray(goal, float)[:2]
+        _check_end("goal", self.goal, world, cfg)
+        xmin, ymin, xmax, ymax = world.extent()
+        step = cfg.cell_m
+        nx, ny = int(np.floor((xmax - xmin) / step + 1e-9)) + 1, int(np.floor((ymax - ymin) / step + 1e-9)) + 1
+        self._origin, self._shape = (xmin, ymin), (ny, nx)
+        gx, gy = np.meshgrid(xmin + step * np.arange(nx), ymin + step * np.arange(ny))
+        self._node_xy = np.vstack([np.stack([gx.ravel(), gy.ravel()], 1), self.goal])  # the goal is node n
+        self._cost = np.concatenate([self.label_cost[world.label_at(gx, gy)].ravel(),
+                                     self.label_cost[world.label_at(*self.goal[:, None])]])
+        n = nx * ny
+        src, dst, _, _ = neighbour_pairs(ny, nx, cfg.connectivity)  # trees are checked per segment below
+        keep = _clear(self._node_xy[src], self._node_xy[dst], world, cfg)
+        src, dst = src[keep], dst[keep]
+        weight = np.hypot(*(self._node_xy[dst] - self._node_xy[src]).T) * (self._cost[src] + self._cost[dst]) / 2
+        near, w = self._joins(self.goal, self._cost[n])
+        keep = np.isfinite(w)
+        src, dst = np.concatenate([src, np.full(keep.sum(), n)]), np.concatenate([dst, near[keep]])
+        weight = np.concatenate([weight, w[keep]])
+        graph = coo_matrix((weight, (src, dst)), shape=(n + 1, n + 1)).tocsr()
+        # Undirected, so the distance from the goal is the cost to it; pred[i] is i's next node towards it.
+        self.dist, self.pred = dijkstra(graph, directed=False, indices=n, return_predecessors=True)
+        self._goal_id = n
 
-    src, dst, _, _ = neighbour_pairs(ny, nx, cfg.connectivity)  # trees are checked per segment below
-
-    # Start and goal are extra nodes joined to the grid cells around them, so they appear exactly.
-    n = nx * ny
-    s_id, g_id = n, n + 1
-    reach = 1.5 * step
-    win = np.arange(-2, 3)
-    for pt, pid in ((s, s_id), (g, g_id)):
+    def _joins(self, pt: np.ndarray, pt_cost: float) -> tuple[np.ndarray, np.ndarray]:
+        """Grid cells within 1.5 cells of `pt` and the clear, non-zero edge weights to them (inf if blocked)."""
+        step, (xmin, ymin), (ny, nx) = self.cfg.cell_m, self._origin, self._shape
+        win = np.arange(-2, 3)
         ci, ri = int(np.rint((pt[0] - xmin) / step)), int(np.rint((pt[1] - ymin) / step))
         cc, rr = np.meshgrid(np.clip(ci + win, 0, nx - 1), np.clip(ri + win, 0, ny - 1))
-        near = np.unique(ids[rr, cc].ravel())
-        near = near[np.hypot(*(node_xy[near] - pt).T) <= reach]
-        src = np.concatenate([src, np.full(len(near), pid)])
-        dst = np.concatenate([dst, near])
-    if np.hypot(*(g - s)) <= reach:
-        src, dst = np.append(src, s_id), np.append(dst, g_id)
-    node_xy = np.vstack([node_xy, s, g])
-    end_cost = label_cost[world.label_at([s[0], g[0]], [s[1], g[1]])]
-    cost = np.concatenate([cost, end_cost])
+        near = np.unique((rr * nx + cc).ravel())
+        near = near[np.hypot(*(self._node_xy[near] - pt).T) <= 1.5 * step]
+        q = self._node_xy[near]
+        w = np.hypot(*(q - pt).T) * (pt_cost + self._cost[near]) / 2
+        # The same rules as the grid's edges: through a tree is no edge, and neither is a zero-length one.
+        w[~_clear(np.broadcast_to(pt, q.shape), q, self.world, self.cfg) | (w <= 0)] = np.inf
+        return near, w
 
-    p, q = node_xy[src], node_xy[dst]
-    keep = _clear(p, q, world, cfg)
-    src, dst = src[keep], dst[keep]
-    weight = np.hypot(*(q[keep] - p[keep]).T) * (cost[src] + cost[dst]) / 2
-    keep = weight > 0  # coincident start/goal and cell centre: csgraph would read a zero weight as no edge
-    graph = coo_matrix((weight[keep], (src[keep], dst[keep])), shape=(n + 2, n + 2)).tocsr()
+    def _first_step(self, start) -> tuple[np.ndarray, float, int]:
+        """The start as xy, its cost to the goal and the node its cheapest path enters first."""
+        s = np.asarray(start, float)[:2]
+        _check_end("start", s, self.world, self.cfg)
+        if np.array_equal(s, self.goal):
+            return s, 0.0, self._goal_id
+        s_cost = self.label_cost[self.world.label_at(s[0], s[1])]
+        near, w = self._joins(s, s_cost)
+        total = w + self.dist[near]
+        gap = np.hypot(*(self.goal - s))
+        # The direct edge the joins allow when start and goal are that close, trees permitting.
+        if gap <= 1.5 * self.cfg.cell_m and _clear(s[None], self.goal[None], self.world, self.cfg)[0]:
+            near = np.append(near, self._goal_id)
+            total = np.append(total, gap * (s_cost + self._cost[self._goal_id]) / 2)
+        if len(total) == 0:
+            return s, float("inf"), -1
+        i = int(np.argmin(total))
+        return s, float(total[i]), int(near[i])
 
-    dist, pred = dijkstra(graph, directed=False, indices=s_id, return_predecessors=True)
-    if not np.isfinite(dist[g_id]):
-        raise ValueError(f"goal ({g[0]:g}, {g[1]:g}) is unreachable from start ({s[0]:g}, {s[1]:g}): "
-                         "obstacles inflated by the robot radius cut it off")
-    chain = [g_id]
-    while chain[-1] != s_id:
-        chain.append(pred[chain[-1]])
-    return node_xy[chain[::-1]].copy()
+    def cost_from(self, start) -> float:
+        """The reference search's cost of the cheapest path from `start` to the goal; inf if cut off."""
+        return self._first_step(start)[1]
+
+    def path_from(self, start) -> np.ndarray:
+        """The cheapest path from `start` to the goal, (N, 2) world xy in m, both ends included exactly.
+        Raises ValueError when the start lies outside the world or in a tree, or cannot reach the goal."""
+        s, cost, node = self._first_step(start)
+        if not np.isfinite(cost):
+            raise ValueError(f"goal ({self.goal[0]:g}, {self.goal[1]:g}) is unreachable from start "
+                             f"({s[0]:g}, {s[1]:g}): obstacles inflated by the robot radius cut it off")
+        chain = [node]
+        while chain[-1] != self._goal_id:
+            chain.append(self.pred[chain[-1]])
+        return np.vstack([s, self._node_xy[chain]])
+
+
+def reference_path(world: World, start: tuple[float, float], goal: tuple[float, float], rank: dict[str, int],
+                   cfg: ReferenceConfig = ReferenceConfig()) -> np.ndarray:
+    """The cheapest path from `start` to `goal`, (N, 2) world xy in m, both ends included exactly; see
+    ReferenceField, which serves many starts to one goal. Raises ValueError when start or goal lie outside the
+    world or the goal cannot be reached."""
+    _check_end("start", np.asarray(start, float)[:2], world, cfg)  # the start's error first, as ever
+    return ReferenceField(world, goal, rank, cfg).path_from(start)
 
 
 def path_cost(path, world: World, rank: dict[str, int], cfg: ReferenceConfig = ReferenceConfig()) -> float:

@@ -1,6 +1,6 @@
 """The models each evaluated method drives with, built (and cached in a work folder) from the user's PATERN⁻
 model and known datasets plus what the simulated deployment records: labeled daytime walks on the novel
-terrains for the supervised baselines, and a recording of each environment for PATERN⁺."""
+terrains for the supervised baselines, and PATERN⁻'s own closed-loop runs in each environment for PATERN⁺."""
 
 from __future__ import annotations
 
@@ -13,7 +13,10 @@ from typing import Callable
 import numpy as np
 
 from .. import __version__
-from ..adapt.pipeline import AdaptConfig, ingest_config_of, adapt
+from ..adapt.pipeline import AdaptConfig, adapt
+from ..adapt.sources import check_schema, ingest_config_of
+from ..cliutil import write_atomic
+from ..datasets.reader import load as load_dataset
 from ..errors import WorkbenchError
 from ..hashing import sha256
 from ..ingest.pipeline import Labels, ingest
@@ -22,10 +25,13 @@ from ..models.preferences import Preferences
 from ..models.rca import RcaConfig, train_rca_from_datasets
 from ..models.train_cli import train_from_datasets
 from ..models.training import config_of
-from ..sim import robot
 from ..sim.scenarios import scenario
-from ..sim.simulate import SimConfig, Simulation, simulate
+from ..sim.simulate import SimConfig, simulate
+from .closed_loop import LoopConfig
+from .deploy import deploy
+from .names import ABLATIONS, DEGENERATE_SPREAD
 from .worlds import ENV_SCENARIOS, EvalWorld
+
 
 def world_terrains() -> set[str]:
     """Every terrain the evaluation worlds contain."""
@@ -33,35 +39,48 @@ def world_terrains() -> set[str]:
             (scenario(name).background, *(r.terrain for r in scenario(name).regions))}
 
 
+# What each PATERN⁺ ablation changes: adaptation settings, and whether PATERN⁻ is retrained without f_pro jitter.
+ABLATION_SETTINGS: dict[str, tuple[dict, bool]] = {
+    "patern+": ({}, False),
+    "patern+/rule=paper": ({"rule": "paper"}, False),
+    "patern+/no_guard": ({"feature_guard": False}, False),
+    "patern+/no_familiar": ({"keep_familiar": False}, False),
+    "patern+/no_jitter": ({}, True),
+}
+assert set(ABLATION_SETTINGS) == {"patern+", *ABLATIONS}
+
+
 @dataclass(frozen=True)
 class SuiteConfig:
-    seed: int = 0  # walks, experience recordings, training and adaptation derive from it
+    seed: int = 0  # walks, deployments, training and adaptation derive from it
     walk_s: float = 20.0  # labeled daytime walk on each novel terrain, s (the paper added 8 trajectories each)
-    experience_s: float = 25.0  # each of an environment's two experience recordings for PATERN⁺, s
-    train_epochs: int | None = None  # cap on training epochs of the baselines (the quick run); None: defaults
+    deployments: int = 2  # PATERN⁻'s closed-loop runs per environment that PATERN⁺ adapts on
+    heldout_s: float = 10.0  # fresh labeled walk per terrain of an environment, in its lighting: out-of-sample
 
 
 class Suite:
-    """Builds each method's model on first use; artifacts whose inputs are unchanged are reused from `work`."""
+    """Builds each method's model on first use; artifacts whose inputs are unchanged are reused from `work`.
+    `provenance` collects, per model built, its cost spread over the worlds' terrains and (PATERN⁺) what it
+    was adapted on."""
 
     def __init__(self, work: Path, model_path: str, known: list[str], truth: Preferences, cfg: SuiteConfig,
-                 log: Callable[[str], None] | None = None):
+                 loop: LoopConfig, log: Callable[[str], None] | None = None):
         self.work, self.model_path, self.known, self.truth, self.cfg = Path(work), model_path, known, truth, cfg
+        self.loop = loop  # the deployments drive as the trials do
         self.log = log or (lambda msg: None)
         if self.work.exists() and not self.work.is_dir():
             raise WorkbenchError("--work must be a folder (or absent), not a file", self.work)
         self.base = load(model_path)
         self.known_terrains = self._check_known()
-        self._models: dict[tuple[str, str], PaternModel | None] = {}
+        self._models: dict[str, PaternModel | None] = {}
+        self._probe = None  # (labels, patches, views) the cost spread is measured on
+        self.provenance: dict[str, dict] = {}
         self.inputs = {"model": sha256(model_path), "known": [sha256(k) for k in known], "suite": asdict(cfg),
                        "truth": truth.to_json(), "workbench": __version__}
 
     def _check_known(self) -> set[str]:
         """The known datasets must be labeled, ranked by the truth, and the model's kind of data: found now,
         before any trial runs, rather than when the first baseline is built."""
-        from ..adapt.pipeline import check_schema
-        from ..datasets.reader import load as load_dataset
-
         where = ", ".join(map(str, self.known))
         ds = load_dataset([str(k) for k in self.known] if len(self.known) > 1 else str(self.known[0]))
         check_schema(self.base, ds, where)
@@ -75,82 +94,152 @@ class Suite:
         return labels
 
     # -- the models
-    def model(self, method: str, world: EvalWorld) -> PaternModel | None:
-        """The model `method` drives with in `world` (None: the geometric planner)."""
+    def model(self, method: str, world: EvalWorld, adapt_world: EvalWorld | None = None) -> PaternModel | None:
+        """The model `method` drives with in `world` (None: the geometric planner). PATERN⁺ and its ablations
+        adapt on deployments in `adapt_world` (default: `world` itself)."""
         if method == "geometric":
             return None
-        if method == "patern-":
-            return self.base
-        key = (method, world.key if method == "patern+" else "all")
-        if key not in self._models:
-            build = {"rca": self._rca, "fully_supervised": self._supervised, "patern+": self._adapted}[method]
-            self._models[key] = build(world)
-        return self._models[key]
+        name = self.name(method, adapt_world or world)
+        if name not in self._models:
+            if method == "patern-":
+                model = self.base
+            elif method.startswith("patern+"):
+                model = self._adapted(name, method, adapt_world or world)
+            else:
+                model = {"rca": self._rca, "fully_supervised": self._supervised}[method]()
+            self.provenance.setdefault(name, {}).update(self._spread(model))
+            self._models[name] = model
+        return self._models[name]
 
-    def _rca(self, world: EvalWorld) -> PaternModel:
+    @staticmethod
+    def name(method: str, adapt_world: EvalWorld) -> str:
+        """The name of the model `method` drives with: one per environment and world seed for PATERN⁺."""
+        if method.startswith("patern+"):
+            return f"{method.replace('/', '_')}-{adapt_world.key}-world{adapt_world.world_seed}"
+        return method
+
+    def _rca(self) -> PaternModel:
         data = self.known + self._walks()
-        cfg = RcaConfig(seed=self.cfg.seed, **({"epochs": self.cfg.train_epochs} if self.cfg.train_epochs else {}))
+        cfg = RcaConfig(seed=self.cfg.seed)
         return self._cached("rca", {"data": data, "rca": asdict(cfg)},
                             lambda: train_rca_from_datasets([str(d) for d in data], cfg))
 
-    def _supervised(self, world: EvalWorld) -> PaternModel:
+    def _supervised(self) -> PaternModel:
         data = [str(d) for d in self.known + self._walks()]
         prefs = self.truth.restricted(self.known_terrains | world_terrains())  # the walks cover the rest
-        cfg = config_of(self.base.meta)
+        cfg = replace(config_of(self.base.meta), seed=self.cfg.seed)
         return self._cached("fully_supervised", {"data": data, "prefs": prefs.to_json()},
                             lambda: train_from_datasets(data, prefs, "operator truth (evaluate)", seed=self.cfg.seed,
-                                                        epochs=self.cfg.train_epochs, config=cfg))
+                                                        config=cfg))
 
-    def _adapted(self, world: EvalWorld) -> PaternModel:
-        sources = [str(p) for p in self._experience(world)]
-        name = f"patern+-{world.key}"
+    def _no_jitter_base(self) -> str:
+        """PATERN⁻ retrained on the known data exactly as the user's model, but without f_pro's input jitter."""
+        cfg = replace(config_of(self.base.meta), feature_noise=0.0)
+        known = [str(k) for k in self.known]
+        self._cached("patern-_no_jitter", {"training": asdict(cfg)},
+                     lambda: train_from_datasets(known, self.base.preferences, "the PATERN⁻ model's ranking",
+                                                 seed=cfg.seed, config=cfg))
+        return str(self.work / "models" / "patern-_no_jitter")
+
+    def _adapted(self, name: str, method: str, world: EvalWorld) -> PaternModel:
+        settings, no_jitter = ABLATION_SETTINGS[method]
+        deployments = self._deployments(world)
+        sources = [d["recording"] for d in deployments]
+        heldout = [str(p) for p in self._heldout(world)]
+        base_path = self._no_jitter_base() if no_jitter else self.model_path
+        cfg = AdaptConfig(seed=self.cfg.seed, **settings)
+        report_path = self.work / "models" / f"{name}.report.json"
+        novel = sorted({t for t in world.sim.world.terrains} - self.known_terrains)
+        walked = {t: round(sum(d["walked_m"].get(t, 0.0) for d in deployments), 2) for t in novel}
+        for t, m in walked.items():
+            if m == 0:
+                self.log(f"{name}: PATERN⁻ never set foot on the novel terrain {t} in its {len(deployments)} "
+                         f"deployment(s); PATERN⁺ can only learn what it walked (the paper's limitation)")
 
         def build() -> PaternModel:
-            self.log(f"adapting PATERN⁻ on {len(sources)} recordings of environment {world.key}")
-            plus, report = adapt(self.model_path, self.known, sources, AdaptConfig(seed=self.cfg.seed))
+            self.log(f"adapting on PATERN⁻'s {len(sources)} deployment(s) in environment {world.key} "
+                     f"(world seed {world.world_seed}){f' ({method})' if method != 'patern+' else ''}")
+            plus, report = adapt(base_path, self.known, sources, cfg, heldout=heldout,
+                                 truth=self.truth.restricted(self.known_terrains | world_terrains()))
+            for c in report["clusters"]:
+                self.log(f"  {c['name']}: {c['n_samples']} samples, decision {c['decision']} ({c['decided_by']})")
+            write_atomic(report_path, json.dumps(report, indent=1, default=str, allow_nan=False) + "\n")
             if plus is None:
                 why = "no novel cluster could be extrapolated" if report["clusters"] else "nothing was novel"
                 self.log(f"{name}: {why}; PATERN⁺ is PATERN⁻ here")
-                return self.base
-            for c in report["clusters"]:
-                self.log(f"  {c['name']}: {c['n_samples']} samples, decision {c['decision']}")
+                return load(base_path)
             return plus
-        return self._cached(name, {"sources": sources}, build)
+
+        model = self._cached(name, {"sources": [sha256(s) for s in sources], "heldout": heldout,
+                                    "adapt": asdict(cfg), "no_jitter": no_jitter}, build)
+        report = json.loads(report_path.read_text())
+        self.provenance[name] = {
+            "adapted_in": {"env": world.key, "world_seed": world.world_seed}, "deployments": deployments,
+            "novel_walked_m": walked, "retrained": bool(report.get("retrained", False)),
+            "clusters": [{k: c.get(k) for k in ("name", "n_samples", "decision", "decided_by", "assigned_terrain")}
+                         for c in report["clusters"]],
+            "novel_fraction_by_signal": [{k: s.get(k) for k in ("source", "novel_fraction", "novel_fraction_by_signal")}
+                                         for s in report["per_source"]],
+            "metrics_in_sample": {k: report[k] for k in ("metrics_before", "metrics_after") if k in report},
+            "metrics_out_of_sample": report.get("metrics_out_of_sample"),
+        }
+        return model
+
+    def _spread(self, model: PaternModel) -> dict:
+        """Mean cost exp(-u_vis) per terrain of the worlds, on the known data and the daytime walks."""
+        if self._probe is None:
+            ds = load_dataset([str(p) for p in self.known + self._walks()])
+            self._probe = (np.array(["" if t is None else t for t in ds.labels], dtype=object),
+                           np.asarray(ds.patches), ds.views)
+        labels, patches, views = self._probe
+        _, u = model.embed_views(patches, views)
+        cost = {t: round(float(np.exp(-u[labels == t]).mean()), 4) for t in sorted(world_terrains())
+                if (labels == t).any()}
+        spread = max(cost.values()) - min(cost.values())
+        return {"cost_by_terrain": cost, "cost_spread": round(spread, 4),
+                "degenerate": bool(spread < DEGENERATE_SPREAD)}
 
     # -- what the simulated deployment records
     def _walks(self) -> list[Path]:
         """A labeled daytime walk on each terrain of the evaluation worlds that the known data lacks."""
         novel = sorted(world_terrains() - self.known_terrains)
-        out = []
-        for i, terrain in enumerate(novel):
-            rec = self.work / "walks" / f"{terrain}.mcap"
-            self._once(rec, {"walk": terrain, "s": self.cfg.walk_s},
-                       lambda: simulate(SimConfig(terrain, duration=self.cfg.walk_s, seed=self.cfg.seed + 100 + i), rec))
-            ds = self.work / "datasets" / terrain
-            self._once(ds, {"walk": terrain, "rec": sha256(rec)},
-                       lambda: ingest([rec], ds, ingest_config_of(self.base), Labels(terrain=terrain), force=True))
-            out.append(ds)
-        return out
+        return [self._labeled_walk(self.work / "walks", t, "day", self.cfg.walk_s, self.cfg.seed + 100 + i)
+                for i, t in enumerate(novel)]
 
-    def _experience(self, world: EvalWorld) -> list[Path]:
-        """Two recordings in the evaluation world at its lighting: along the route, and straight to the goal."""
-        sim = world.sim
-        paths = {"route": np.asarray(sim.scenario.route, float),
-                 "straight": np.array([world.start[:2], world.goal], float)}
-        out = []
+    def _heldout(self, world: EvalWorld) -> list[Path]:
+        """A fresh labeled walk on each terrain of `world` in its lighting, on seeds nothing else uses: the
+        out-of-sample check of what adaptation learned."""
+        if self.cfg.heldout_s <= 0:
+            return []
         env = list(ENV_SCENARIOS).index(world.key)
-        for j, (kind, waypoints) in enumerate(paths.items()):
-            rec = self.work / "experience" / f"env{world.key}-{kind}.mcap"
-            config = replace(sim.config, duration=self.cfg.experience_s, seed=self.cfg.seed + 1000 + 10 * env + j)
-            rng = np.random.default_rng([self.cfg.seed, env, j])
-            traj = robot.follow(waypoints, config.robot, rng, max_duration=self.cfg.experience_s)
-            run = Simulation(config, sim.scenario, sim.world, traj, float(traj.t[-1]))
-            # The world is fixed by its scenario and seed; the walk by its waypoints and the seeds above.
-            self._once(rec, {"experience": world.key, "kind": kind, "world_seed": sim.config.seed,
-                             "lighting": world.lighting, "waypoints": waypoints.round(6).tolist()},
-                       lambda: simulate(config, rec, sim=run))
-            out.append(rec)
-        return out
+        return [self._labeled_walk(self.work / "heldout", t, world.lighting, self.cfg.heldout_s,
+                                   self.cfg.seed + 5000 + 100 * env + i)
+                for i, t in enumerate(sorted(world.sim.world.terrains))]
+
+    def _labeled_walk(self, folder: Path, terrain: str, light: str, duration: float, seed: int) -> Path:
+        rec = folder / f"{terrain}-{light}-{seed}.mcap"
+        self._once(rec, {"walk": terrain, "lighting": light, "s": duration, "seed": seed},
+                   lambda: simulate(SimConfig(terrain, duration=duration, seed=seed, lighting=light), rec))
+        ds = folder / f"{terrain}-{light}-{seed}"
+        self._once(ds, {"walk": terrain, "rec": sha256(rec)},
+                   lambda: ingest([rec], ds, ingest_config_of(self.base), Labels(terrain=terrain), force=True))
+        return ds
+
+    def _deployments(self, world: EvalWorld) -> list[dict]:
+        """PATERN⁻'s closed-loop runs in `world`, each written as a recording, on seeds the scored trials do
+        not use (the trials are scored on other starts and sensor noise)."""
+        return [self._deployment(world, j) for j in range(self.cfg.deployments)]
+
+    def _deployment(self, world: EvalWorld, j: int) -> dict:
+        env = list(ENV_SCENARIOS).index(world.key)
+        seed = int(np.random.SeedSequence([self.cfg.seed, 7919, env, j]).generate_state(1)[0])
+        rec = self.work / "deployments" / f"env{world.key}-world{world.world_seed}-{j}.mcap"
+        meta = rec.with_suffix(".json")
+        self._once(rec, {"deployment": world.key, "world_seed": world.world_seed, "j": j, "seed": seed,
+                         "start": world.start, "loop": asdict(self.loop)},
+                   lambda: write_atomic(meta, json.dumps(deploy(world, self.base, seed, self.loop, rec).to_json(),
+                                                         indent=1) + "\n"))
+        return json.loads(meta.read_text())
 
     # -- caching
     def _key(self, extra: dict) -> str:

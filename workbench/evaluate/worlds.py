@@ -9,7 +9,9 @@ import numpy as np
 
 from ..models.preferences import Preferences
 from ..sim.simulate import SimConfig, Simulation, plan
-from .reference import ReferenceConfig, reference_path
+from ..sim.world import World
+from .metrics import densify
+from .reference import ReferenceConfig, ReferenceField
 
 ENV_SCENARIOS = {"1": ("env1", "day"), "2-D": ("env2", "day"), "2-N": ("env2", "night"), "3-D": ("env3", "day"),
                  "3-N": ("env3", "night")}
@@ -37,28 +39,47 @@ class EvalWorld:
     key: str  # table column: 1, 2-D, ...
     lighting: str
     sim: Simulation  # world, rig and robot the trials run in (the scenario's recorded walk is not used)
-    start: tuple[float, float, float]  # x, y, yaw: at the route's start, facing along it
+    start: tuple[float, float, float]  # x, y, yaw: on the route, facing along it (trials jitter it)
     goal: tuple[float, float]
-    reference: np.ndarray  # (N, 2) the human reference path
+    reference: np.ndarray  # (N, 2) the human reference path from `start` (each trial gets its own, below)
     rank: dict[str, int]  # the operator's true rank of each terrain
+    field: ReferenceField  # the reference from any start: a trial is scored from its own jittered start
+    world_seed: int = 0  # layout detail and textures
+    route_fraction: float = 1.0  # the share of the route the trials start before its end
+
+    def reference_from(self, start) -> np.ndarray:
+        return self.field.path_from(start[:2])
 
 
 def build(key: str, world_seed: int = 0, truth: Preferences = OPERATOR_TRUTH, route_fraction: float = 1.0,
           reference: ReferenceConfig = ReferenceConfig()) -> EvalWorld:
     """The world of one environment. `route_fraction` < 1 starts the robot that fraction from the end of the
-    scenario's route (the quick run's shorter routes); the goal stays the scenario's, so that the straight way
-    to it still leaves the path."""
+    scenario's route (the quick run's shorter routes), moved back along the route in 5 % steps until what the
+    trial meets (the rest of the route and the straight line to the goal) holds every terrain of the world;
+    the goal stays the scenario's, so that the straight way to it still leaves the path."""
     scenario, lighting = ENV_SCENARIOS[key]
     sim = plan(SimConfig(scenario, seed=world_seed, lighting=lighting))
     sc = sim.scenario
     route = np.asarray(sc.route, float)
-    # Set down on the path, facing along it, as an operator would start a run.
-    start = _along(route, 1.0 - route_fraction) if route_fraction < 1 else (*map(float, sc.start[:2]),
-                                                                            _heading(route, 0.0))
     goal = tuple(float(g) for g in sc.goal)
-    rank = truth.rank
-    return EvalWorld(key, lighting, sim, start, goal, reference_path(sim.world, start[:2], goal, rank, reference),
-                     rank)
+    fraction = route_fraction
+    while fraction < 1 and terrains_met(sim.world, route, 1.0 - fraction, goal) != set(sim.world.terrains):
+        fraction = min(1.0, round(fraction + 0.05, 10))
+    # Set down on the path, facing along it, as an operator would start a run.
+    start = _along(route, 1.0 - fraction) if fraction < 1 else (*map(float, sc.start[:2]), _heading(route, 0.0))
+    field = ReferenceField(sim.world, goal, truth.rank, reference)
+    return EvalWorld(key, lighting, sim, start, goal, field.path_from(start[:2]), truth.rank, field, world_seed,
+                     fraction)
+
+
+def terrains_met(world: World, route: np.ndarray, from_fraction: float, goal: tuple[float, float]) -> set[str]:
+    """The terrains under the rest of `route` from `from_fraction` of its length and under the straight line
+    from there to `goal`: the preferred way and the short cut a trial chooses between."""
+    x, y, _ = _along(route, from_fraction)
+    seg = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(route, axis=0).T))])
+    rest = np.vstack([[x, y], route[seg > from_fraction * seg[-1]]])
+    pts = np.vstack([densify(rest), densify([[x, y], goal])])
+    return {world.terrains[i] for i in np.unique(world.label_at(pts[:, 0], pts[:, 1]))}
 
 
 def _along(route: np.ndarray, fraction: float) -> tuple[float, float, float]:

@@ -101,3 +101,19 @@ def follow(waypoints: np.ndarray, cfg: RobotConfig, rng: np.random.Generator, ma
         y += v_all[i] * np.sin(yaw[-1]) * dt
     n = len(yaw)
     return _finish(np.arange(n) / cfg.master_rate_hz, np.array(yaw), v_all[:n], (wp[0, 0], wp[0, 1]), cfg)
+
+
+def from_commands(start: tuple[float, float, float], commands: np.ndarray, dt: float,
+                  cfg: RobotConfig) -> Trajectory:
+    """The trajectory of executing (v, ω) `commands` (T, 2), each held for `dt` s, from `start` (x, y, yaw):
+    what a planner drove, on the simulation clock, so that it can be recorded as a walk."""
+    cmd = np.asarray(commands, float).reshape(-1, 2)
+    if len(cmd) == 0:
+        raise ValueError("a driven trajectory needs at least one command")
+    per = max(1, int(round(dt * cfg.master_rate_hz)))
+    v = np.repeat(cmd[:, 0], per)
+    w = np.repeat(cmd[:, 1], per)
+    # The heading integrates the held yaw rates; positions follow from it as for every other walk.
+    yaw = start[2] + np.concatenate([[0.0], np.cumsum(w[:-1]) / cfg.master_rate_hz])
+    t = np.arange(len(v)) / cfg.master_rate_hz
+    return _finish(t, yaw, v, start, cfg)
