@@ -64,8 +64,14 @@ def test_quick_tables_show_the_papers_shape(quick_tables):
     _, t, _ = quick_tables
     al = t["aligned_pct"]
     assert al["patern-"]["1"] >= 95 and al["geometric"]["1"] < al["patern-"]["1"]
-    # Adapted on the environments' own recordings, PATERN⁺ keeps to preferred ground where PATERN⁻ may not.
-    assert all(al["patern+"][e] >= al["patern-"][e] - 5 for e in ("2-D", "2-N", "3-D", "3-N"))
+    # Where PATERN⁻'s own deployments walk the novel terrain at length (the bushes of environment 3, which it
+    # takes for grass), PATERN⁺ keeps to preferred ground at least as well; in environment 2 PATERN⁻ leaves the
+    # pebble path within metres, so its deployments teach PATERN⁺ little there (the paper's limitation).
+    models = t["provenance"]["models"]
+    for e in ("3-D", "3-N"):
+        assert models[f"patern+-{e}-world0"]["novel_walked_m"]["bush"] > 3.0
+        assert al["patern+"][e] >= al["patern-"][e] - 5
+    assert al["patern+"]["3-N"] > al["patern-"]["3-N"] + 10  # at night the adaptation shows
 
 
 def test_ablations_and_a_held_out_world_are_rows_of_their_own(trained_model, known_datasets, quick_tables):
