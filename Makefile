@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/demo
 
-.PHONY: setup demo test bench recordings clean
+.PHONY: setup demo test test-fast lint bench recordings clean
 
 setup: $(STAMP)
 
@@ -17,8 +17,17 @@ $(STAMP): pyproject.toml constraints.txt
 demo: $(STAMP)
 	bash scripts/demo.sh $(OUT)
 
-test: $(STAMP)
+# CI's command: lint and types first (seconds), then every test.
+test: lint
 	$(BIN)/python -m pytest -q
+
+# The edit loop: the tests that train or run closed-loop trials are left out.
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+lint: $(STAMP)
+	$(BIN)/ruff check workbench
+	$(BIN)/mypy
 
 bench: $(STAMP)
 	$(BIN)/python bench/simulate.py

@@ -37,7 +37,7 @@ def main() -> None:
         wall = time.perf_counter() - t0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(format_report(report))
-    print(f"adapt on the sample logs ({report['n_novel_samples']} novel-source samples, 4 recordings ingested on the "
+    print(f"adapt on the sample logs ({report.n_novel_samples} novel-source samples, 4 recordings ingested on the "
           f"fly): {wall:.1f} s wall; peak RSS {peak:.0f} MiB (before adapting: {rss_before:.0f} MiB)")
 
 

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-from timing import median_ms  # bench/timing.py: scripts here run with bench/ on the path
 import torch
+from timing import median_ms  # bench/timing.py: scripts here run with bench/ on the path
 
 from workbench.geometry import planar_pose
+from workbench.models.meta import ModelMeta
 from workbench.models.model import PaternModel
 from workbench.models.networks import Architecture
 from workbench.plan.bev import BevProjector
@@ -23,7 +24,7 @@ from workbench.sim.simulate import SimConfig, plan
 def main() -> None:
     torch.set_num_threads(2)
     torch.manual_seed(0)
-    model = PaternModel(Architecture(), 210, {})  # timing and equality hold for any weights
+    model = PaternModel(Architecture(), 210, ModelMeta([], [f"f{i}" for i in range(210)]))  # timing and equality hold for any weights
     sim = plan(SimConfig("env1", seed=0))
     rig, bh = sim.config.rig, sim.config.robot.body_height
     renderer = Renderer(sim.world, rig, lighting("day"), bh, np.zeros(1), np.random.default_rng(0))

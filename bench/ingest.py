@@ -42,10 +42,10 @@ print(len(load(out)), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 
 def decode_floor(path: Path) -> float:
     t0 = time.perf_counter()
-    rec = open_recording(path)
-    for m in rec.messages():
-        if m.msgtype.endswith("CompressedImage"):
-            cv2.imdecode(np.frombuffer(bytes(m.msg.data), np.uint8), cv2.IMREAD_COLOR)
+    with open_recording(path) as rec:
+        for m in rec.messages():
+            if m.msgtype.endswith("CompressedImage"):
+                cv2.imdecode(np.frombuffer(bytes(m.msg.data), np.uint8), cv2.IMREAD_COLOR)
     return time.perf_counter() - t0
 
 

@@ -25,8 +25,13 @@ def main() -> None:
     goal = (20.0, 0.0)
     t_ctg = median_ms(lambda: ctg.solve(per_metre(grid.cost, cfg), blocked, goal), 9)
     pose, vel = (3.0, 1.0, 0.2), (0.8, 0.1)
-    cost_at = lambda xy: grid.lookup(xy, 1.0)  # noqa: E731
-    step = lambda: plan(pose, vel, 0.4, ctg.lookup, cost_at, cfg, obstacles)  # noqa: E731
+
+    def cost_at(xy):
+        return grid.lookup(xy, 1.0)
+
+    def step():
+        return plan(pose, vel, 0.4, ctg.lookup, cost_at, cfg, obstacles)
+
     n = len(step().commands)
     t_plan = median_ms(step, 51)
 

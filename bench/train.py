@@ -30,15 +30,20 @@ def main() -> None:
             cli(["ingest", str(ROOT / "recordings" / rec), "--terrain", terrain, "--out", str(out), "--quiet"])
             paths.append(str(out))
         stamps: list[tuple[str, float]] = []
-        log = lambda msg: stamps.append((msg.split()[0], time.perf_counter()))  # noqa: E731
+
+        def log(msg: str) -> None:
+            stamps.append((msg.split()[0], time.perf_counter()))
+
         t0 = time.perf_counter()
         model = train_from_datasets(paths, parse(["concrete", "grass", "marble_rocks"]), "bench", seed=args.seed,
                                     log=log)
         wall = time.perf_counter() - t0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    hist = model.meta["training"]["history"]
+    training = model.meta.training
+    assert training is not None
+    hist = training.history
     print(f"train PATERN⁻ on the sample logs: {wall:.1f} s wall, peak RSS {peak:.0f} MiB "
-          f"({model.meta['training']['n_train']} train / {model.meta['training']['n_val']} validation samples)")
+          f"({training.n_train} train / {training.n_val} validation samples)")
     print(f"{'network':<8} {'epochs':>6} {'s/epoch':>8} {'samples/s':>10}  unit")
     units = {"f_vis": "triplets (3 patches each)", "f_pro": "triplets", "u_vis": "pairs", "u_pro": "samples"}
     prev = t0
@@ -49,7 +54,7 @@ def main() -> None:
         per_epoch = sorted(spans)[len(spans) // 2]  # median: the first epoch of f_vis also pays for warm-up
         n = hist[name]["history"][0]["samples"]
         print(f"{name:<8} {len(times):6d} {per_epoch:8.3f} {n / per_epoch:10.0f}  {units[name]}")
-    m = model.meta["metrics"]
+    m = model.meta.metrics
     print("validation: " + ", ".join(f"{k} {m[k]:.3f}" for k in ("knn_acc_vis", "knn_acc_pro", "rank_acc_vis",
                                                                   "u_agreement_mse")))
 

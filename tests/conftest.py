@@ -14,6 +14,23 @@ ROOT = Path(__file__).resolve().parents[1]
 
 os.environ.setdefault("RERUN_ANALYTICS", "false")
 
+# The slow tier, left out by the edit loop's `pytest -m "not slow"` (CI runs every test): tests that need a trained
+# model, adaptation or closed-loop evaluation (by the fixtures they use), and the modules that simulate, render or
+# ingest whole recordings (5-110 s each, measured with --durations=0 on 2 cores).
+SLOW_FIXTURES = {"trained_model", "known_datasets", "adapted", "novel_sources", "heldout_sets", "fake_plus",
+                 "quick_tables", "rca"}
+SLOW_MODULES = {"test_cli.py", "test_recordings.py", "ingest/test_inputs.py", "ingest/test_pipeline.py",
+                "ingest/test_sample_logs.py", "sim/test_simulate.py", "ros/test_reader.py", "evaluate/test_worlds.py",
+                "evaluate/test_reference.py", "evaluate/test_deploy.py", "evaluate/test_closed_loop.py"}
+
+
+def pytest_collection_modifyitems(config, items):
+    tests = Path(__file__).parent
+    for item in items:
+        module = item.path.relative_to(tests).as_posix() if item.path.is_relative_to(tests) else ""
+        if module in SLOW_MODULES or SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+
 
 @pytest.fixture(scope="session")
 def make_recording(tmp_path_factory):

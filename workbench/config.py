@@ -37,27 +37,44 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise WorkbenchError(f"not valid TOML: {e}", path) from None
 
 
-def from_dict(cls: type[T], data: dict[str, Any], base: T | None = None, where: str = "") -> T:
-    """A `cls` instance: `base` (or the defaults) with the values of `data` replaced, nested tables included."""
+def load_config(cls: type[T], path: str | Path, base: T | None = None, *, validate: bool = True) -> T:
+    """A `cls` instance from a TOML file the user named: every error names the file and the setting. With
+    `validate`, the configuration's own `validate()` runs too (leave it to the caller when flags still apply)."""
+    try:
+        config = from_dict(cls, load_toml(path), base)
+        check = getattr(config, "validate", None)
+        if validate and callable(check):
+            check()
+        return config
+    except WorkbenchError as e:
+        if e.path is not None:
+            raise
+        raise WorkbenchError(str(e), path) from None
+
+
+def from_dict(cls: type[T], data: dict[str, Any], base: T | None = None, where: str = "",
+              source: object | None = None) -> T:
+    """A `cls` instance: `base` (or the defaults) with the values of `data` replaced, nested tables included.
+    An unknown key or a value of the wrong type is a WorkbenchError naming the setting (and `source`, the file)."""
     hints = typing.get_type_hints(cls)
-    known = {f.name: f for f in dataclasses.fields(cls)}
-    base = base if base is not None else cls()
+    known = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]  # T is a dataclass (typing cannot say)
+    current_base: Any = base if base is not None else cls()
     changes = {}
     for key, value in data.items():
         if key not in known:
-            raise ValueError(f"unknown setting {where}{key!r}; known: {', '.join(known)}")
+            raise WorkbenchError(f"unknown setting {where}{key!r}; known: {', '.join(known)}", source)
         hint = hints[key]
-        current = getattr(base, key)
+        current = getattr(current_base, key)
         if dataclasses.is_dataclass(current):
             if not isinstance(value, dict):
-                raise ValueError(f"setting {where}{key!r} must be a table")
-            changes[key] = from_dict(type(current), value, current, f"{where}{key}.")
+                raise WorkbenchError(f"setting {where}{key!r} must be a table", source)
+            changes[key] = from_dict(type(current), value, current, f"{where}{key}.", source)
         else:
-            changes[key] = _coerce(value, hint, f"{where}{key}")
-    return dataclasses.replace(base, **changes)
+            changes[key] = _coerce(value, hint, f"{where}{key}", source)
+    return typing.cast(T, dataclasses.replace(current_base, **changes))
 
 
-def _coerce(value: Any, hint: Any, name: str) -> Any:
+def _coerce(value: Any, hint: Any, name: str, source: object | None) -> Any:
     origin = typing.get_origin(hint)
     if origin is tuple:
         return tuple(value)
@@ -69,4 +86,4 @@ def _coerce(value: Any, hint: Any, name: str) -> Any:
             return float(value)
         if isinstance(t, type) and isinstance(value, t):
             return value
-    raise ValueError(f"setting {name!r} has the wrong type ({type(value).__name__})")
+    raise WorkbenchError(f"setting {name!r} has the wrong type ({type(value).__name__})", source)

@@ -10,11 +10,6 @@ from dataclasses import dataclass
 import numpy as np
 
 
-def rot_x(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
 def rot_y(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
@@ -113,12 +108,12 @@ class PinholeCamera:
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
     @classmethod
-    def from_fov(cls, width: int, height: int, hfov_deg: float) -> "PinholeCamera":
+    def from_fov(cls, width: int, height: int, hfov_deg: float) -> PinholeCamera:
         f = (width / 2.0) / np.tan(np.radians(hfov_deg) / 2.0)
         return cls(width, height, f, f, (width - 1) / 2.0, (height - 1) / 2.0)
 
     @classmethod
-    def from_k(cls, width: int, height: int, k) -> "PinholeCamera":
+    def from_k(cls, width: int, height: int, k) -> PinholeCamera:
         k = np.asarray(k, dtype=float).reshape(3, 3)
         return cls(width, height, k[0, 0], k[1, 1], k[0, 2], k[1, 2])
 

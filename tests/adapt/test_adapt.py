@@ -52,7 +52,7 @@ def test_decisions(adapted, novel_sources, trained_model):
             assert expected is not None, f"{name} should have been flagged"
             ds = load_dataset(src)
             u = base.utility_vis(base.embed_patches(np.asarray(ds.patches[:, 0])))
-            ref = {t: base.meta["clusters"]["vis"][t]["centroid"] for t in ("concrete", "grass", "marble_rocks")}
+            ref = {t: base.meta.clusters["vis"][t].centroid for t in ("concrete", "grass", "marble_rocks")}
             phi = base.embed_patches(np.asarray(ds.patches[:, 0]))
             nearest = min(ref, key=lambda t: np.linalg.norm(phi - np.array(ref[t]), axis=1).mean())
             assert nearest == expected, (name, nearest, float(u.mean()))
@@ -67,7 +67,7 @@ def test_decisions(adapted, novel_sources, trained_model):
 def test_adapted_utility_ranks_the_novel_terrain(adapted, novel_sources, known_datasets):
     out, _ = adapted
     plus = load(out)
-    assert plus.meta["stage"] == "patern+" and plus.meta["adaptation"]["clusters"]
+    assert plus.meta.stage == "patern+" and plus.meta.adaptation is not None and plus.meta.adaptation.clusters
 
     def utilities(path) -> np.ndarray:
         ds = load_dataset(path)
@@ -93,7 +93,10 @@ def test_decisions_reproducible_with_the_same_seed(adapted, trained_model, known
         assert main(["adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel",
                      *map(str, novel_sources.values()), "--dry-run", "--report", str(rep), "--quiet"]) == 0
         reports.append(json.loads(rep.read_text()))
-    key = lambda r: [(c["name"], c["n_samples"], c["decision"], c["assigned_terrain"]) for c in r["clusters"]]  # noqa: E731
+
+    def key(r):
+        return [(c["name"], c["n_samples"], c["decision"], c["assigned_terrain"]) for c in r["clusters"]]
+
     assert key(reports[0]) == key(reports[1]) == key(full)
 
 

@@ -11,13 +11,14 @@ import pytest
 
 from tests.adapt.conftest import SAMPLE_LOGS
 from tests.cli_helpers import one_line_error, run
-from workbench.cli import main
 from workbench.adapt.pipeline import AdaptConfig, adapt
+from workbench.cli import main
 from workbench.datasets import load as load_dataset
 from workbench.errors import WorkbenchError
 from workbench.hashing import sha256
 from workbench.models import load
 from workbench.models.preferences import read_preferences
+from workbench.records import to_json
 
 
 def dry_run(model, known, novel_sources, tmp_path_factory, *flags) -> dict:
@@ -109,7 +110,8 @@ def test_heldout_metrics(adapted, heldout_sets, truth_file):
     assert after["rank_acc_vis"] > before["rank_acc_vis"]
     assert after["cost_by_terrain"]["pebble_pavement"] < after["cost_by_terrain"]["marble_rocks"]
     assert report["metrics_before"]["scope"] == report["metrics_after"]["scope"] == "in-sample"
-    assert load(out).meta["adaptation"]["metrics_out_of_sample"] == oos
+    adaptation = load(out).meta.adaptation
+    assert adaptation is not None and to_json(adaptation.metrics_out_of_sample) == oos
 
 
 def test_heldout_terrain_the_truth_does_not_rank(trained_model, known_datasets, novel_sources, heldout_sets,

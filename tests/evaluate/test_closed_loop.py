@@ -5,13 +5,10 @@ from workbench.evaluate.closed_loop import LoopConfig, run_trial
 from workbench.evaluate.metrics import hausdorff, trial_metrics
 from workbench.evaluate.worlds import build
 from workbench.models.model import load
-from workbench.sim.camera import lighting
 
 
 def _drive(world, model, seed=1):
-    sim = world.sim
-    return run_trial(sim.world, world.start, world.goal, model, sim.config.rig, lighting(world.lighting),
-                     sim.config.robot.body_height, seed, LoopConfig())
+    return run_trial(world.course, model, seed=seed, cfg=LoopConfig())
 
 
 @pytest.fixture(scope="module")

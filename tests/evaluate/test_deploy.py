@@ -7,7 +7,6 @@ from workbench.evaluate.metrics import path_length
 from workbench.evaluate.worlds import build
 from workbench.ros.reader import open_recording
 from workbench.sim import robot
-from workbench.sim.camera import lighting
 from workbench.sim.simulate import LATENCY, START_NS
 
 
@@ -18,8 +17,7 @@ def env2():
 
 def test_from_commands_passes_through_the_executed_poses(env2):
     sim = env2.sim
-    trial = run_trial(sim.world, env2.start, env2.goal, None, sim.config.rig, lighting(env2.lighting),
-                      sim.config.robot.body_height, seed=3)
+    trial = run_trial(env2.course, None, seed=3)
     traj = robot.from_commands(trial.start, trial.commands, LoopConfig().control_dt, sim.config.robot)
     assert len(trial.commands) == len(trial.path) - 1
     per = round(LoopConfig().control_dt * sim.config.robot.master_rate_hz)
@@ -32,8 +30,7 @@ def test_from_commands_passes_through_the_executed_poses(env2):
 
 def test_a_deployment_is_a_recording_of_the_walk_driven(env2, tmp_path):
     sim = env2.sim
-    trial = run_trial(sim.world, env2.start, env2.goal, None, sim.config.rig, lighting(env2.lighting),
-                      sim.config.robot.body_height, seed=11)
+    trial = run_trial(env2.course, None, seed=11)
     out = record(env2, trial, seed=11, loop=LoopConfig(), out=tmp_path / "deployment.mcap")
     topics = sim.config.topics
     with open_recording(out) as rec:

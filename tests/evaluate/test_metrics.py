@@ -7,8 +7,15 @@ import numpy as np
 import pytest
 from scipy.spatial.distance import directed_hausdorff
 
-from workbench.evaluate.metrics import (TrialMetrics, aligned_fraction, densify, directed_hausdorffs, hausdorff,
-                                        path_length, trial_metrics)
+from workbench.evaluate.metrics import (
+    TrialMetrics,
+    aligned_fraction,
+    densify,
+    directed_hausdorffs,
+    hausdorff,
+    path_length,
+    trial_metrics,
+)
 from workbench.sim.world import Region, World, build_world
 
 RANK = {"concrete": 0, "grass": 1}

@@ -71,7 +71,7 @@ def test_env1_keeps_to_concrete_around_the_rocks(worlds):
 
 def test_equal_preferences_give_the_straight_line(worlds):
     world = worlds["env2"]
-    path = reference_path(world, START, GOAL, {t: 0 for t in world.terrains})
+    path = reference_path(world, START, GOAL, dict.fromkeys(world.terrains, 0))
     assert hausdorff(path, LINE) < 0.3
 
 

@@ -79,7 +79,8 @@ def test_ros2_bag_folder_gives_the_same_dataset(src, src_ds, work, storage):
 @pytest.mark.parametrize("encoding,pad", [("rgb8", 0), ("bgr8", 0), ("rgb8", 16)], ids=["rgb8", "bgr8", "rgb8-padded"])
 def test_raw_image_gives_the_compressed_sources_patches(src, src_ds, work, encoding, pad):
     rec = derived(work, src, lt.compressed_to_raw(encoding, pad=pad))
-    topics = {t.name: t.msgtype for t in open_recording(rec).topics}
+    with open_recording(rec) as r:
+        topics = {t.name: t.msgtype for t in r.topics}
     assert topics["/camera/rgb/image_raw"] == "sensor_msgs/msg/Image" and lt.CAMERA not in topics
     ds = load(ingest(rec, work / f"ds-{encoding}-{pad}"))
     # the same decoded pixels, whatever the transport: the same patches
@@ -109,10 +110,10 @@ def test_jpeg_bytes_in_rgb8_image_quirk(src, src_ds, work):
 
 def test_spot_ros2_topic_and_joint_names_need_no_topic_map(src, src_ds, work):
     rec = derived(work, src, lt.spot_ros2_names("spot"))
-    r = open_recording(rec)
-    names = {t.name for t in r.topics}
+    with open_recording(rec) as r:
+        names = {t.name for t in r.topics}
+        joint_names = next(m.msg for m in r.messages(["/spot/joint_states"])).name
     assert set(lt.SPOT_ROS2_TOPICS.values()) <= names and not set(lt.SPOT_ROS2_TOPICS) & names
-    joint_names = next(m.msg for m in r.messages(["/spot/joint_states"])).name
     assert "spot/front_left_hip_x" in joint_names
     ds = load(ingest(rec, work / "ds-spot-ros2"))
     assert_same_dataset(ds, src_ds)
@@ -121,7 +122,8 @@ def test_spot_ros2_topic_and_joint_names_need_no_topic_map(src, src_ds, work):
 @pytest.mark.parametrize("package", ["spot_msgs", "spot_ros2_msgs"])
 def test_feet_without_terrain_ingest_without_feet_features(src, src_ds, work, package):
     rec = derived(work, src, lt.feet_without_terrain(package))
-    feet = {t.name: t.msgtype for t in open_recording(rec).topics}[lt.FEET]
+    with open_recording(rec) as r:
+        feet = {t.name: t.msgtype for t in r.topics}[lt.FEET]
     assert feet == f"{package}/msg/FootStateArray"
     ds = load(ingest(rec, work / f"ds-noterrain-{package}"))
     assert ds.info.features.groups["feet"] is False
@@ -165,7 +167,7 @@ def test_topic_map_resolves_renamed_and_duplicate_topics(ambiguous, src_ds, work
 def test_several_cameras_without_a_topic_map_is_a_one_line_error(ambiguous, tmp_path):
     res = run("ingest", ambiguous, "--out", tmp_path / "ds", "--quiet")
     one_line_error(res, "ambiguous.mcap", "several camera topics", "/front/image/compressed",
-                   "/rear/image/compressed", "--topics", "[topics] camera")
+                   "/rear/image/compressed", "topics.camera", "[topics] camera")
     assert os.listdir(tmp_path) == []
 
 
@@ -175,7 +177,7 @@ def test_topic_map_naming_a_missing_topic_is_a_one_line_error(src, tmp_path):
     out_parent = tmp_path / "out"
     out_parent.mkdir()
     res = run("ingest", src, "--out", out_parent / "ds", "--topics", toml, "--quiet")
-    one_line_error(res, src.name, "/nope/image/compressed", "camera", lt.CAMERA)
+    one_line_error(res, src.name, "topics.camera", "/nope/image/compressed", lt.CAMERA)
     assert os.listdir(out_parent) == []
 
 
@@ -278,23 +280,26 @@ def test_truncated_mcap_ingests_its_complete_chunks_with_a_warning(src, src_ds, 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.mcap", "ds", "small_chunks.mcap"]
 
 
+def _warnings_of_variant(src, src_ds, work: Path, variant: lt.Variant, name: str) -> list[str]:
+    """The warnings of ingesting a variant of the source that keeps (to one) its samples."""
+    ds = load(ingest(derived(work, src, variant), work / name))
+    assert abs(len(ds) - len(src_ds)) <= 1
+    return ds.info.sources[0].warnings
+
+
 # Not the feet: FootStateArray has no header, so its log time is its stamp and a reordering cannot be seen.
 @pytest.mark.parametrize("topic", [lt.IMU, lt.JOINTS, lt.ODOM, lt.CAMERA])
 def test_out_of_order_and_duplicate_messages_are_noted(src, src_ds, work, topic):
-    rec = derived(work, src, lt.shuffle_and_duplicate(topic))
-    ds = load(ingest(rec, work / f"ds-shuffled-{topic.strip('/').replace('/', '_')}"))
-    assert abs(len(ds) - len(src_ds)) <= 1
-    warnings = ds.info.sources[0].warnings
+    warnings = _warnings_of_variant(src, src_ds, work, lt.shuffle_and_duplicate(topic),
+                                    f"ds-shuffled-{topic.strip('/').replace('/', '_')}")
     assert any(topic in w and "out of order" in w for w in warnings), warnings
     assert any(topic in w and "duplicate" in w for w in warnings), warnings
 
 
 @pytest.mark.parametrize("topic", [lt.IMU, lt.JOINTS, lt.ODOM, lt.CAMERA])
 def test_zero_header_stamps_fall_back_to_log_times_with_a_note(src, src_ds, work, topic):
-    rec = derived(work, src, lt.zero_header_stamps(topic))
-    ds = load(ingest(rec, work / f"ds-nostamp-{topic.strip('/').replace('/', '_')}"))
-    assert abs(len(ds) - len(src_ds)) <= 1
-    warnings = ds.info.sources[0].warnings
+    warnings = _warnings_of_variant(src, src_ds, work, lt.zero_header_stamps(topic),
+                                    f"ds-nostamp-{topic.strip('/').replace('/', '_')}")
     assert any(topic in w and "without header stamps" in w for w in warnings), warnings
 
 

@@ -122,5 +122,5 @@ def test_deterministic_and_parallel_shards_match(make_recording, tmp_path):
     ds = load(a)
     assert [s.path for s in ds.info.sources] == [str(r) for r in recs]
     assert set(ds.samples.source) == {0, 1}
-    assert {t for t in ds.labels} == {"concrete", "grass"}
+    assert set(ds.labels) == {"concrete", "grass"}
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")], "no temporary folders left"

@@ -34,21 +34,21 @@ def _per_terrain(values: np.ndarray, labels: np.ndarray) -> list[float]:
 
 def test_costs_follow_the_felt_vibration(rca, known):
     cost = rca.cost(np.asarray(known.patches[:, 0]))
-    felt, _ = ride_comfort_cost(known.features, known.feature_names, RcaConfig(), rca.meta["rca"]["scale"])
+    felt, _ = ride_comfort_cost(known.features, known.feature_names, RcaConfig(), rca.meta.rca["scale"])
     pred, true = _per_terrain(cost, known.labels), _per_terrain(felt, known.labels)
     assert spearmanr(pred, true).statistic == pytest.approx(1.0), (pred, true)
     assert max(pred) == pred[TERRAINS.index("marble_rocks")], pred
     assert ((cost > 0) & (cost <= 1)).all()
-    m = rca.meta["metrics"]
+    m = rca.meta.metrics
     assert isinstance(m["u_mse_val"], float) and m["cost_spearman_val"] > 0
     assert {f"cost_pred.{t}" for t in TERRAINS} <= set(m)
-    assert rca.meta["preferences"] == [TERRAINS] and set(rca.meta["clusters"]["vis"]) == set(TERRAINS)
+    assert rca.meta.preferences == [TERRAINS] and set(rca.meta.clusters["vis"]) == set(TERRAINS)
 
 
 def test_save_and_reload(rca, known, tmp_path):
     path = rca.save(tmp_path / "rca")
     again = load(path)
-    assert again.meta["method"] == "rca" and again.feature_names == known.feature_names
+    assert again.meta.method == "rca" and again.feature_names == known.feature_names
     patches = np.asarray(known.patches[:, 0])
     assert np.array_equal(again.cost(patches), rca.cost(patches))
     assert np.array_equal(again.embed_features(known.features), rca.embed_features(known.features))
@@ -67,9 +67,9 @@ def test_unlabeled_data_needs_no_labels(known_datasets, tmp_path):
     unlabeled = tmp_path / "concrete-unlabeled"
     assert main(["ingest", str(RECORDINGS / "concrete_day.mcap"), "--out", str(unlabeled), "--quiet"]) == 0
     model = train_rca_from_datasets([str(unlabeled), str(known_datasets[2])], RcaConfig(epochs=3))
-    assert model.meta["n_unlabeled"] > 0 and model.meta["preferences"] == [["marble_rocks"]]
-    assert set(model.meta["clusters"]["vis"]) == {"marble_rocks"}
-    assert "cost_pred.marble_rocks" in model.meta["metrics"] and "cost_pred." not in model.meta["metrics"]
+    assert model.meta.n_unlabeled and model.meta.preferences == [["marble_rocks"]]
+    assert set(model.meta.clusters["vis"]) == {"marble_rocks"}
+    assert "cost_pred.marble_rocks" in model.meta.metrics and "cost_pred." not in model.meta.metrics
 
 
 def test_missing_inertial_channels_are_named(known):

@@ -11,7 +11,7 @@ import pytest
 from workbench.geometry import planar_pose
 from workbench.plan.bev import BevProjector
 from workbench.sim.camera import Renderer, lighting
-from workbench.sim.simulate import Simulation, SimConfig, plan
+from workbench.sim.simulate import SimConfig, Simulation, plan
 
 
 @dataclass

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 import torch
 
+from workbench.models.meta import ModelMeta
 from workbench.models.model import PaternModel, load
 from workbench.models.networks import Architecture
 from workbench.plan.costmap import CostMapConfig, cost_map, cost_map_per_tile, extract_tiles, tile_valid_fraction
@@ -13,7 +14,7 @@ from .conftest import to_world
                          ids=["fully-convolutional", "padded (per-tile path)"])
 def test_fast_cost_map_equals_the_per_tile_reference(env1_frame, arch):
     torch.manual_seed(1)
-    model = PaternModel(arch, 10, {})
+    model = PaternModel(arch, 10, ModelMeta([], [f"f{i}" for i in range(10)]))
     fast = cost_map(model, env1_frame.bev, env1_frame.proj)
     ref = cost_map_per_tile(model, env1_frame.bev, env1_frame.proj)
     assert fast.cost.shape == (22, 45)

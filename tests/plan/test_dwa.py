@@ -35,7 +35,10 @@ def test_goes_to_the_goal_and_keeps_to_cheap_ground():
     p = plan((0.0, 0.0, 0.0), (1.0, 0.0), 0.4, _ctg, None, cfg)
     assert p.command[0] >= 0.9 and abs(p.command[1]) < 0.05  # nothing in the way: straight on, fast
     # Expensive ground straight ahead, cheap to the left: the preference term turns it left.
-    cost = lambda xy: np.where(xy[..., 1] > 0.3, 0.05, 0.8)  # noqa: E731
+
+    def cost(xy):
+        return np.where(xy[..., 1] > 0.3, 0.05, 0.8)
+
     p = plan((0.0, 0.0, 0.0), (1.0, 0.0), 0.4, _ctg, cost, cfg)
     assert p.command[1] > 0.1
     assert np.isinf(p.total[~p.feasible]).all()

@@ -243,7 +243,8 @@ def write_chunky_mcap(path: Path, n: int) -> None:
         for i in range(n):
             t = T0 + i * 5 * MS
             msg = build(store, "sensor_msgs/msg/Imu", {"header": {"stamp": stamp(t)}, "linear_acceleration": {"z": i}})
-            writer.add_message(channel, log_time=t, publish_time=t, data=bytes(store.serialize_cdr(msg, msg.__msgtype__)))
+            data = bytes(store.serialize_cdr(msg, msg.__msgtype__))
+            writer.add_message(channel, log_time=t, publish_time=t, data=data)
         writer.finish()
 
 
@@ -256,7 +257,8 @@ def test_truncated_mcap_recovers_complete_chunks(tmp_path):
         [topic] = rec.topics
         assert 0 < topic.count < total
         assert len(rec.warnings) == 1 and rec.warnings[0].startswith("truncated:")
-        assert f"recovered {topic.count} messages" in rec.warnings[0] and f"of {int(len(data) * 0.6)} bytes" in rec.warnings[0]
+        assert f"recovered {topic.count} messages" in rec.warnings[0]
+        assert f"of {int(len(data) * 0.6)} bytes" in rec.warnings[0]
         got = list(rec.messages())
     assert [m.msg.linear_acceleration.z for m in got] == list(range(topic.count))
     assert [stamp_ns(m.msg.header) for m in got] == [T0 + i * 5 * MS for i in range(topic.count)]

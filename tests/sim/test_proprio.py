@@ -38,7 +38,10 @@ def test_feel_semantics():
         c = ((w - mean) / scale).mean(0)
         return {name: float(np.linalg.norm(c - k) / np.sqrt(len(c))) for name, k in centroid.items()}
 
-    nearest = lambda w: min((d, n) for n, d in dists(w).items())[1]  # noqa: E731
+
+    def nearest(w):
+        return min((d, n) for n, d in dists(w).items())[1]
+
     assert nearest(windows("pebble_pavement", 10)) == "concrete"
     assert nearest(windows("bush", 11)) == "marble_rocks"
     assert nearest(windows("grass", 12, lighting="night")) == "grass"

@@ -9,6 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from workbench.models.meta import Adaptation, CalibrationRecord, ClusterReport, TimeRange
+from workbench.records import to_json
+
 
 @pytest.fixture(scope="session")
 def walk(make_recording) -> Path:
@@ -21,12 +24,16 @@ def fake_plus(trained_model, walk, tmp_path_factory) -> Path:
     shutil.copytree(trained_model, out)
     meta = json.loads((out / "model.json").read_text())
     meta["stage"] = "patern+"
-    meta["adaptation"] = {
-        "base_model": str(trained_model), "calibration": {"tau_u": 0.2, "vis_radius": {}},
-        "clusters": [
-            {"name": "novel-1≈concrete", "decision": "extrapolated", "reason": "feels like concrete",
-             "assigned_terrain": "concrete", "time_ranges": [{"source": f"novel:{walk}", "start_s": 1.0, "end_s": 2.5}]},
-            {"name": "novel-2", "decision": "no_match", "reason": "feels like nothing known", "assigned_terrain": None,
-             "time_ranges": [{"source": f"novel:{walk}", "start_s": 2.6, "end_s": 3.5}]}]}
+    def cluster(name, decision, terrain, start, end, reason):
+        return ClusterReport(name=name, sources=[f"novel:{walk}"], time_ranges=[TimeRange(f"novel:{walk}", start, end)],
+                             n_samples=10, novelty_mean=1.0, vis_distance_mean=3.0, nearest_known="concrete",
+                             distance=0.3, threshold=1.0, distances={"concrete": 0.3}, feature_distance=0.5,
+                             feature_guard=1.0, decision=decision, assigned_terrain=terrain,
+                             assigned_rank=1 if terrain else None, reason=reason)
+
+    meta["adaptation"] = to_json(Adaptation(
+        base_model=str(trained_model), calibration=CalibrationRecord(0.2, {}),
+        clusters=[cluster("novel-1≈concrete", "extrapolated", "concrete", 1.0, 2.5, "feels like concrete"),
+                  cluster("novel-2", "no_match", None, 2.6, 3.5, "feels like nothing known")]))
     (out / "model.json").write_text(json.dumps(meta))
     return out

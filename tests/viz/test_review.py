@@ -79,7 +79,7 @@ def test_cli_writes_the_review_and_says_how_to_open_it(walk, trained_model, tmp_
     assert f"rerun {out}" in text and "camera frames" in text
     rrd = read_summary(out)
     assert "/cost/patern_minus/image" in rrd.entities and not any("patern_plus" in p for p in rrd.entities)
-    assert not list(tmp_path.glob(".*partial"))
+    assert not list(tmp_path.glob(".*.partial*"))
 
 
 def _cli(*argv, capsys) -> subprocess.CompletedProcess:
@@ -117,4 +117,4 @@ def test_a_recording_without_a_camera_topic_gets_one_line(walk, trained_model, t
     src = lt.drop_topic(lt.CAMERA)(walk, tmp_path / "nocam.mcap")
     res = run("review", src, "--model", trained_model, "--out", tmp_path / "r.rrd")  # as a user runs it
     one_line_error(res, "camera")
-    assert not (tmp_path / "r.rrd").exists() and not list(tmp_path.glob(".*partial"))
+    assert not (tmp_path / "r.rrd").exists() and not list(tmp_path.glob(".*.partial*"))

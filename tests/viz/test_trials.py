@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from workbench.evaluate.closed_loop import Step
 from workbench.plan.bev import BevConfig, BevProjector, bev_pixel
 from workbench.plan.costmap import CostMap
 from workbench.plan.dwa import PlannerConfig, plan
@@ -23,9 +24,9 @@ def _world() -> World:
 
 def _cmap() -> CostMap:
     cost = np.full((22, 45), 0.3, np.float32)
-    fields = dict(cost=cost, utility=-np.log(cost), phi=np.zeros((22, 45, 8), np.float32), valid=np.ones((22, 45), bool),
-                  coverage=np.ones((22, 45), np.float32), forward=np.linspace(4.7, 0.3, 22),
-                  left=np.linspace(4.7, -4.7, 45), stride_m=32 / 150)
+    fields = {"cost": cost, "utility": -np.log(cost), "phi": np.zeros((22, 45, 8), np.float32),
+              "valid": np.ones((22, 45), bool), "coverage": np.ones((22, 45), np.float32),
+              "forward": np.linspace(4.7, 0.3, 22), "left": np.linspace(4.7, -4.7, 45), "stride_m": 32 / 150}
     known = set(CostMap.__dataclass_fields__)  # the planning package may grow fields; fill the ones it has
     return CostMap(**{k: v for k, v in fields.items() if k in known})
 
@@ -39,9 +40,9 @@ def test_trials_are_logged_per_env_method_and_trial(tmp_path):
         for k in range(3):
             p = plan(pose, (0.5, 0.0), 0.4, lambda xy: np.hypot(xy[:, 0] - 3.0, xy[:, 1]), None,
                          PlannerConfig(n_v=4, n_w=5))
-            rec.step(method, "env1", 0, k, 0.4 * k, np.zeros((48, 64, 3), np.uint8) if frames else None,
-                     np.full((749, 1476, 3), 90, np.uint8) if frames else None, _cmap() if frames else None, p, pose,
-                     np.array([[0.0, 0.0], [0.5, 0.0]]))
+            rec.step(Step(method, "env1", 0, k, 0.4 * k, np.zeros((48, 64, 3), np.uint8) if frames else None,
+                          np.full((749, 1476, 3), 90, np.uint8) if frames else None, _cmap() if frames else None, p,
+                          pose, np.array([[0.0, 0.0], [0.5, 0.0]])))
     assert not out.exists()  # nothing on disk until it is complete
     rec.close()
     rrd = read_summary(out)
@@ -64,8 +65,8 @@ def test_bev_pixel_is_the_projectors_mapping():
 
     rig = CameraRig()
     proj = BevProjector(rig.camera(), planar_pose(0, 0, 0, 0.5) @ rig.t_body_optical(0.5))
-    f, l = np.array([0.5, 2.0, 4.0]), np.array([-1.0, 0.0, 2.5])
-    np.testing.assert_allclose(np.stack(bev_pixel(BevConfig(), f, l)), np.stack(proj.pixel(f, l)))
+    fwd, left = np.array([0.5, 2.0, 4.0]), np.array([-1.0, 0.0, 2.5])
+    np.testing.assert_allclose(np.stack(bev_pixel(BevConfig(), fwd, left)), np.stack(proj.pixel(fwd, left)))
     assert PinholeCamera  # imported for the projector's type
 
 

@@ -35,15 +35,16 @@ def cluster(phi: np.ndarray, cfg: ClusterConfig, seed: int) -> tuple[np.ndarray,
     n = len(phi)
     if n < 2 * cfg.min_size:
         return np.zeros(n, int), {"k": 1, "silhouette": None, "tried": {}}
-    tried, best = {}, (None, 1, np.zeros(n, int))
+    tried: dict[int, float] = {}
+    best: tuple[float | None, int, np.ndarray] = (None, 1, np.zeros(n, int))
     for k in range(2, min(cfg.max_k, n // cfg.min_size) + 1):
         labels = KMeans(n_clusters=k, n_init=cfg.n_init, random_state=seed).fit_predict(phi)
         score = float(silhouette_score(phi, labels))
         tried[k] = round(score, 4)
         if best[0] is None or score > best[0]:
             best = (score, k, labels)
-    score, k, labels = best
-    if score is None or score < cfg.min_silhouette:
+    best_score, k, labels = best
+    if best_score is None or best_score < cfg.min_silhouette:
         k, labels = 1, np.zeros(n, int)
     labels = labels.copy()
     small = max(cfg.min_size, int(np.ceil(cfg.min_fraction * n)))
@@ -53,4 +54,4 @@ def cluster(phi: np.ndarray, cfg: ClusterConfig, seed: int) -> tuple[np.ndarray,
     # Renumber by first appearance so that names do not depend on k-means' arbitrary cluster ids.
     order = [c for c in dict.fromkeys(labels.tolist()) if c >= 0]
     remap = {c: i for i, c in enumerate(order)}
-    return np.array([remap.get(c, -1) for c in labels]), {"k": k, "silhouette": score, "tried": tried}
+    return np.array([remap.get(c, -1) for c in labels]), {"k": k, "silhouette": best_score, "tried": tried}

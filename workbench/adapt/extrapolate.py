@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..models.meta import LatentCluster
+
 
 @dataclass
 class FeelReference:
@@ -22,7 +24,7 @@ class FeelReference:
     scale: np.ndarray  # (F,)
 
     @classmethod
-    def fit(cls, x: np.ndarray, labels: np.ndarray) -> "FeelReference":
+    def fit(cls, x: np.ndarray, labels: np.ndarray) -> FeelReference:
         terrains = sorted(set(labels.tolist()))
         cents = np.array([x[labels == t].mean(0) for t in terrains])
         scale = np.mean([x[labels == t].std(0) for t in terrains], axis=0) + 1e-6
@@ -50,13 +52,13 @@ class Decision:
     decided_by: str  # the test that rejected it ("mu", "feature_guard"), or those that accepted it ("mu+feature_guard")
 
 
-def decide(phi_pro: np.ndarray, x: np.ndarray, known_pro: dict[str, dict], feel: FeelReference, mu: float,
+def decide(phi_pro: np.ndarray, x: np.ndarray, known_pro: dict[str, LatentCluster], feel: FeelReference, mu: float,
            guard: bool = True) -> Decision:
     """The decision for one novel cluster: its φ_pro and normalised features (N, .). `guard=False` is the paper's
     rule, μ alone (the feature distance is still measured, for the report)."""
     c = phi_pro.mean(0)
-    dists = {t: float(np.linalg.norm(c - np.asarray(k["centroid"]))) for t, k in sorted(known_pro.items())}
-    nearest = min(dists, key=dists.get)
+    dists = {t: float(np.linalg.norm(c - np.asarray(k.centroid))) for t, k in sorted(known_pro.items())}
+    nearest = min(dists, key=lambda t: dists[t])
     fd = feel.distance(x.mean(0), feel.centroids[feel.terrains.index(nearest)]) if nearest in feel.terrains else np.inf
     limit = feel.guard(nearest) if nearest in feel.terrains else 0.0
     seen = (nearest, dists[nearest], dists, fd, limit)

@@ -11,11 +11,12 @@ from ..datasets.reader import concatenate
 from ..errors import WorkbenchError
 from ..hashing import sha256
 from ..models import metrics as M
+from ..models.data import check_schema, training_data
+from ..models.meta import DatasetRef, HeldOutMetrics
 from ..models.model import PaternModel
 from ..models.preferences import Preferences
 from ..models.training import TrainingData
 from . import novelty as N
-from .sources import check_schema
 
 
 @dataclass
@@ -23,7 +24,7 @@ class HeldOut:
     data: TrainingData  # the labeled samples only, each dataset's sources numbered apart
     ranks: np.ndarray  # per sample: the truth's rank of its label (0 = most preferred)
     truth: Preferences
-    datasets: list[dict]  # {path, sha256} of each dataset, in the order given
+    datasets: list[DatasetRef]  # each dataset, in the order given
 
 
 def load_heldout(datasets: list[str], truth: Preferences, model: PaternModel) -> HeldOut:
@@ -47,14 +48,13 @@ def load_heldout(datasets: list[str], truth: Preferences, model: PaternModel) ->
     labels = ds.labels
     # Unlabeled stretches of a held-out log have no true rank to be measured against: they are left out.
     idx = np.flatnonzero([t is not None for t in labels])
-    data = TrainingData(np.asarray(ds.patches[idx]), ds.views[idx], ds.features[idx], labels[idx].astype(str),
-                        ds.samples["source"].to_numpy()[idx], ds.samples["time_s"].to_numpy()[idx])
+    data = training_data(ds, idx, labels[idx].astype(str))
     return HeldOut(data, np.array([truth.rank[t] for t in data.labels]), truth,
-                   [{"path": str(p), "sha256": sha256(p)} for p in datasets])
+                   [DatasetRef(str(p), sha256(p)) for p in datasets])
 
 
 def metrics_of(model: PaternModel, held: HeldOut, novelty_cfg: N.NoveltyConfig, cal: N.Calibration,
-               rule: str = "workbench") -> dict:
+               rule: str = "workbench") -> HeldOutMetrics:
     """`model` on `held`: u_vis ranking accuracy by the true ranks (None with a single rank), the fraction it
     flags novel under `rule` with its own calibration `cal`, and its mean cost exp(−u_vis) per terrain."""
     d = held.data
@@ -63,13 +63,12 @@ def metrics_of(model: PaternModel, held: HeldOut, novelty_cfg: N.NoveltyConfig, 
     acc = M.ranking_accuracy(sc.u_vis, held.ranks)
     cost = np.exp(-sc.u_vis)
     terrains = sorted(set(d.labels.tolist()), key=lambda t: (held.truth.rank[t], t))
-    return {"n_samples": int(len(d.labels)), "rank_acc_vis": None if np.isnan(acc) else acc,
-            "novel_fraction": float(flagged.mean()),
-            "cost_by_terrain": {t: float(cost[d.labels == t].mean()) for t in terrains}}
+    return HeldOutMetrics(int(len(d.labels)), None if np.isnan(acc) else acc, float(flagged.mean()),
+                          {t: float(cost[d.labels == t].mean()) for t in terrains})
 
 
 def heldout_metrics(model: PaternModel, datasets: list[str], truth: Preferences, novelty_cfg: N.NoveltyConfig,
-                    cal: N.Calibration, rule: str = "workbench") -> dict:
+                    cal: N.Calibration, rule: str = "workbench") -> HeldOutMetrics:
     """`metrics_of` on the labeled `datasets`, loaded here (to measure several models, load once and call
     `metrics_of`)."""
     return metrics_of(model, load_heldout(datasets, truth, model), novelty_cfg, cal, rule)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import median_filter
 
+from ..models.meta import CalibrationRecord
 from ..models.model import PaternModel
 
 
@@ -26,8 +27,9 @@ class Calibration:
     vis_radius: np.ndarray  # (T,) the known terrain's own validation distances, at `quantile`
     terrains: list[str]
 
-    def to_json(self) -> dict:
-        return {"tau_u": self.tau_u, "vis_radius": dict(zip(self.terrains, self.vis_radius.tolist()))}
+    def record(self) -> CalibrationRecord:
+        """What the adapt report and the PATERN⁺ model keep of it."""
+        return CalibrationRecord(self.tau_u, dict(zip(self.terrains, self.vis_radius.tolist())))
 
 
 @dataclass
@@ -66,14 +68,14 @@ def smooth(values: np.ndarray, source: np.ndarray, time_s: np.ndarray, width: in
 def calibrate(model: PaternModel, sc: Scores, labels: np.ndarray, source, time_s, cfg: NoveltyConfig) -> Calibration:
     """Thresholds from the scores `sc` of known validation samples (their terrains' clusters come from the
     training split)."""
-    clusters = model.meta["clusters"]["vis"]
+    clusters = model.meta.clusters_in("vis")
     terrains = sorted(clusters)
-    cents = np.array([clusters[t]["centroid"] for t in terrains])
+    cents = np.array([clusters[t].centroid for t in terrains])
     tau_u = float(np.quantile(smooth(sc.disagreement, source, time_s, cfg.smooth), cfg.quantile)) * cfg.factor
     radius = []
     for i, t in enumerate(terrains):
         own = labels == t
-        d = np.linalg.norm(sc.phi_vis[own] - cents[i], axis=1) if own.any() else np.array([clusters[t]["spread"]])
+        d = np.linalg.norm(sc.phi_vis[own] - cents[i], axis=1) if own.any() else np.array([clusters[t].spread])
         radius.append(max(float(np.quantile(d, cfg.quantile)), 1e-3))
     return Calibration(max(tau_u, 1e-4), cents, np.array(radius), terrains)
 

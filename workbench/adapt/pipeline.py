@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -14,19 +14,26 @@ from ..datasets import load as load_dataset
 from ..errors import WorkbenchError
 from ..models import load as load_model
 from ..models import metrics as M
+from ..models.data import check_schema, labeled_data
+from ..models.meta import (
+    Adaptation,
+    ClusterReport,
+    InSampleMetrics,
+    LatentCluster,
+    ModelMeta,
+    NovelSource,
+    OutOfSample,
+    TimeRange,
+)
 from ..models.model import PaternModel
 from ..models.preferences import Preferences
-from ..models.train_cli import labeled_data
 from ..models.training import TrainingData, config_of, split, train
 from . import novelty as N
 from .clustering import ClusterConfig, cluster, feel_coordinates
 from .extrapolate import FeelReference, decide
 from .heldout import load_heldout, metrics_of
-from .report import format_report
-from .sources import Novel, check_schema, ingest_config_of, load_novel
-
-# Kept importable from here, where the CLI, evaluation and review have always found them.
-__all__ = ["AdaptConfig", "Novel", "adapt", "check_schema", "format_report", "ingest_config_of", "load_novel"]
+from .report import AdaptReport, SourceNovelty
+from .sources import load_novel
 
 
 @dataclass(frozen=True)
@@ -57,24 +64,24 @@ class AdaptConfig:
         return self.rule == "workbench" and self.feature_guard
 
 
-def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfig,
-          log: Callable[[str], None] | None = None, retrain: bool = True, *, heldout: list[str] | None = None,
-          truth: Preferences | None = None) -> tuple[PaternModel | None, dict]:
+def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfig, *,
+          log: Callable[[str], None] | None = None, retrain: bool = True, heldout: list[str] | None = None,
+          truth: Preferences | None = None) -> tuple[PaternModel | None, AdaptReport]:
     """(PATERN⁺, or None when nothing is novel or nothing could be extrapolated, the report).
     `retrain=False` stops after the decisions (a dry run). `heldout`: labeled datasets adaptation never sees, on
     which both models are measured by the `truth` ranking (out-of-sample metrics)."""
     if not cfg.mu > 0:
-        raise WorkbenchError(f"--threshold must be positive, not {cfg.mu}")
+        raise WorkbenchError(f"the extrapolation threshold mu must be positive, not {cfg.mu}")
     if heldout and truth is None:
-        raise WorkbenchError("held-out data needs the true ranking of its terrains (--truth PREFS.toml)")
+        raise WorkbenchError("held-out data needs the true ranking of its terrains")
     base = load_model(model_path)
-    held = load_heldout(heldout, truth, base) if heldout else None  # checked before the long work
+    held = load_heldout(heldout, truth, base) if heldout and truth is not None else None  # checked before the work
     prefs = base.preferences
     kds = load_dataset(known if len(known) > 1 else known[0])  # loading several checks they agree with each other
     check_schema(base, kds, ", ".join(known))
     present = {t for t in kds.labels if t is not None}
     # The known data may hold fewer terrains than the model ranks; the ranking it is checked against shrinks.
-    kdata, names, _ = labeled_data(known, prefs.restricted(present), model_path)
+    kdata, _ = labeled_data(known, prefs.restricted(present), model_path)
     tcfg = dataclasses.replace(config_of(base.meta), seed=cfg.seed)
     _, va = split(kdata, tcfg)
     known_before = N.scores(base, kdata.patches[va], kdata.views[va], kdata.features[va])
@@ -85,20 +92,15 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     before = N.scores(base, d.patches, d.views, d.features, cal)
     flagged = N.flag(before, cal, d.source, d.time_s, cfg.novelty, cfg.rule)
     by_signal = N.flag_by_signal(before, cal, d.source, d.time_s, cfg.novelty)
-    report = {"model": model_path, "known": known, "novel": sources, "mu": cfg.mu, "rule": cfg.rule,
-              "feature_guard": cfg.guard, "keep_familiar": cfg.keep_familiar, "calibration": cal.to_json(),
-              "n_novel_samples": int(len(flagged)), "n_flagged": int(flagged.sum()),
-              "novel_stretches": [{"source": novel.names[s], "start_s": a, "end_s": b}
-                                  for s, a, b in N.time_ranges(flagged, d.source, d.time_s)],
-              "per_source": [{"source": novel.names[s], "n_samples": int((d.source == s).sum()),
-                              "novel_fraction": float(flagged[d.source == s].mean()),
-                              "novel_fraction_by_signal": {k: float(m[d.source == s].mean())
-                                                           for k, m in by_signal.items()}}
-                             for s in range(len(novel.names))],
-              "clusters": []}
+    report = AdaptReport(
+        model=model_path, known=known, novel=sources, mu=cfg.mu, rule=cfg.rule, feature_guard=cfg.guard,
+        keep_familiar=cfg.keep_familiar, calibration=cal.record(), n_novel_samples=int(len(flagged)),
+        n_flagged=int(flagged.sum()), novel_stretches=_ranges(flagged, d.source, d.time_s, novel.names),
+        per_source=[SourceNovelty(novel.names[s], int((d.source == s).sum()), float(flagged[d.source == s].mean()),
+                                  {k: float(m[d.source == s].mean()) for k, m in by_signal.items()})
+                    for s in range(len(novel.names))])
     if held is not None:
-        report["metrics_out_of_sample"] = {"scope": "out-of-sample", "datasets": held.datasets,
-                                           "before": metrics_of(base, held, cfg.novelty, cal, cfg.rule)}
+        report.metrics_out_of_sample = OutOfSample(held.datasets, metrics_of(base, held, cfg.novelty, cal, cfg.rule))
     if log:
         by_vis = "vis_distance" in N.RULES[cfg.rule]
         vis = f" or Φ_vis distance > {cfg.novelty.factor}x a known radius" if by_vis else ""
@@ -110,40 +112,39 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     feel = FeelReference.fit(base.normalize(kdata.features), kdata.labels)
     x = base.normalize(d.features)
     labels, how = cluster(feel_coordinates(before.phi_pro[idx], x[idx] / feel.scale), cfg.clusters, cfg.seed)
-    report["clustering"] = how
-    report["n_noise"] = int((labels < 0).sum())
+    report.clustering = how
+    report.n_noise = int((labels < 0).sum())
     rank = prefs.rank
     groups = [list(g) for g in prefs.order]
+    known_pro = base.meta.clusters_in("pro")
     new_labels = np.array([""] * len(d.source), dtype=object)
     for c in range(labels.max() + 1):
         members = idx[labels == c]
-        dec = decide(before.phi_pro[members], x[members], base.meta["clusters"]["pro"], feel, cfg.mu, cfg.guard)
+        dec = decide(before.phi_pro[members], x[members], known_pro, feel, cfg.mu, cfg.guard)
         name = f"novel-{c + 1}≈{dec.assigned_terrain}" if dec.assigned_terrain else f"novel-{c + 1}"
         mask = np.zeros(len(d.source), bool)
         mask[members] = True
-        report["clusters"].append({
-            "name": name, "sources": sorted({novel.names[s] for s in d.source[members]}, key=novel.names.index),
-            "time_ranges": [{"source": novel.names[s], "start_s": a, "end_s": b}
-                            for s, a, b in N.time_ranges(mask, d.source, d.time_s)],
-            "n_samples": int(len(members)), "novelty_mean": float(before.disagreement[members].mean()),
-            "vis_distance_mean": float(before.vis_distance[members].mean()),
-            "nearest_known": dec.nearest_known, "distance": dec.distance, "threshold": cfg.mu,
-            "distances": dec.distances, "feature_distance": dec.feature_distance, "feature_guard": dec.feature_guard,
-            "decision": dec.decision, "decided_by": dec.decided_by, "assigned_terrain": dec.assigned_terrain,
-            "assigned_rank": (rank[dec.assigned_terrain] + 1) if dec.assigned_terrain else None,
-            "reason": dec.reason})
+        report.clusters.append(ClusterReport(
+            name=name, sources=sorted({novel.names[s] for s in d.source[members]}, key=novel.names.index),
+            time_ranges=_ranges(mask, d.source, d.time_s, novel.names), n_samples=int(len(members)),
+            novelty_mean=float(before.disagreement[members].mean()),
+            vis_distance_mean=float(before.vis_distance[members].mean()), nearest_known=dec.nearest_known,
+            distance=dec.distance, threshold=cfg.mu, distances=dec.distances, feature_distance=dec.feature_distance,
+            feature_guard=dec.feature_guard, decision=dec.decision, decided_by=dec.decided_by,
+            assigned_terrain=dec.assigned_terrain,
+            assigned_rank=(rank[dec.assigned_terrain] + 1) if dec.assigned_terrain else None, reason=dec.reason))
         if dec.assigned_terrain:
             new_labels[members] = name
             groups[rank[dec.assigned_terrain]].append(name)
-    report["needs_operator_label"] = [c["name"] for c in report["clusters"] if c["decision"] == "no_match"]
+    report.needs_operator_label = [c.name for c in report.clusters if c.decision == "no_match"]
     extrapolated = new_labels != ""
     if cfg.keep_familiar:
-        familiar = _familiar(before.phi_pro, ~flagged, base.meta["clusters"]["pro"], cfg.mu)
+        familiar = _familiar(before.phi_pro, ~flagged, known_pro, cfg.mu)
         new_labels[familiar != ""] = familiar[familiar != ""]
-        report["familiar"] = {t: int((familiar == t).sum()) for t in sorted(set(familiar.tolist()) - {""})}
+        report.familiar = {t: int((familiar == t).sum()) for t in sorted(set(familiar.tolist()) - {""})}
     use = np.flatnonzero(new_labels != "")
     if not extrapolated.any() or not retrain:
-        report["retrained"] = False
+        report.retrained = False
         return None, report
     agg = TrainingData(np.concatenate([kdata.patches, d.patches[use]]), np.concatenate([kdata.views, d.views[use]]),
                        np.concatenate([kdata.features, d.features[use]]),
@@ -151,10 +152,12 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
                        np.concatenate([kdata.source, d.source[use] + kdata.source.max() + 1]),
                        np.concatenate([kdata.time_s, d.time_s[use]]))
     plus_prefs = Preferences(tuple(tuple(g) for g in groups))
-    provenance = dict({k: v for k, v in base.meta.items() if k in ("datasets", "feature_groups", "patch",
-                                                                   "ingest_config", "preferences_file")},
-                      stage="patern+", base_preferences=prefs.to_json())
-    plus = train(agg, plus_prefs, names, tcfg, provenance, log=log, base=base)
+    b = base.meta
+    draft = ModelMeta(preferences=plus_prefs.to_json(), feature_names=b.feature_names, stage="patern+",
+                      datasets=b.datasets, feature_groups=b.feature_groups, patch=b.patch,
+                      ingest_config=b.ingest_config, preferences_file=b.preferences_file,
+                      base_preferences=prefs.to_json())
+    plus = train(agg, draft, tcfg, log=log, base=base)
     known_after = N.scores(plus, kdata.patches[va], kdata.views[va], kdata.features[va])
     cal_after = N.calibrate(plus, known_after, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)
     after = N.scores(plus, d.patches, d.views, d.features, cal_after)
@@ -162,29 +165,35 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     ranks_novel = np.array([plus_prefs.rank[t] for t in new_labels[use]])
     ranks_known = np.array([rank[t] for t in kdata.labels[va]])
     r = np.concatenate([ranks_novel, ranks_known])
-    for key, sc, ksc, fl in (("metrics_before", before, known_before, flagged),
-                             ("metrics_after", after, known_after, flagged_after)):
+
+    def in_sample(sc: N.Scores, ksc: N.Scores, fl: np.ndarray) -> InSampleMetrics:
         # In-sample: measured on the very samples the decisions labeled (see metrics_out_of_sample for fresh data).
-        report[key] = {"scope": "in-sample", "novel_fraction": float(fl.mean()),
-                       "disagreement_mean": float(sc.disagreement[use].mean()),
-                       "rank_acc_vis": M.ranking_accuracy(np.concatenate([sc.u_vis[use], ksc.u_vis]), r)}
-    report["retrained"] = True
-    plus.meta["adaptation"] = {"base_model": model_path, "base_metrics": base.meta.get("metrics"),
-                               "novel_sources": [{"source": n, "sha256": h} for n, h in zip(sources, novel.digests)],
-                               "mu": cfg.mu, "rule": cfg.rule, "feature_guard": cfg.guard,
-                               "keep_familiar": cfg.keep_familiar, "calibration": cal.to_json(),
-                               "clusters": report["clusters"], "familiar": report.get("familiar", {}),
-                               "metrics_before": report["metrics_before"], "metrics_after": report["metrics_after"]}
-    if held is not None:
-        report["metrics_out_of_sample"]["after"] = metrics_of(plus, held, cfg.novelty, cal_after, cfg.rule)
-        plus.meta["adaptation"]["metrics_out_of_sample"] = report["metrics_out_of_sample"]
+        return InSampleMetrics(float(fl.mean()), float(sc.disagreement[use].mean()),
+                               M.ranking_accuracy(np.concatenate([sc.u_vis[use], ksc.u_vis]), r))
+
+    report.metrics_before = in_sample(before, known_before, flagged)
+    report.metrics_after = in_sample(after, known_after, flagged_after)
+    report.retrained = True
+    if report.metrics_out_of_sample is not None and held is not None:
+        report.metrics_out_of_sample.after = metrics_of(plus, held, cfg.novelty, cal_after, cfg.rule)
+    plus.meta.adaptation = Adaptation(
+        base_model=model_path, calibration=report.calibration, clusters=report.clusters, base_metrics=b.metrics,
+        novel_sources=[NovelSource(n, h) for n, h in zip(sources, novel.digests)], mu=cfg.mu, rule=cfg.rule,
+        feature_guard=cfg.guard, keep_familiar=cfg.keep_familiar, familiar=report.familiar or {},
+        metrics_before=report.metrics_before, metrics_after=report.metrics_after,
+        metrics_out_of_sample=report.metrics_out_of_sample)
     return plus, report
 
 
-def _familiar(phi_pro: np.ndarray, candidates: np.ndarray, known_pro: dict[str, dict], mu: float) -> np.ndarray:
+def _ranges(mask: np.ndarray, source: np.ndarray, time_s: np.ndarray, names: list[str]) -> list[TimeRange]:
+    return [TimeRange(names[s], a, b) for s, a, b in N.time_ranges(mask, source, time_s)]
+
+
+def _familiar(phi_pro: np.ndarray, candidates: np.ndarray, known_pro: dict[str, LatentCluster],
+              mu: float) -> np.ndarray:
     """Per sample: the known terrain nearest in Φ_pro within μ for the candidates, else ""."""
     terrains = sorted(known_pro)
-    cents = np.array([known_pro[t]["centroid"] for t in terrains])
+    cents = np.array([known_pro[t].centroid for t in terrains])
     d = np.linalg.norm(phi_pro[:, None] - cents[None], axis=2)
     near = d.argmin(1)
     ok = candidates & (d[np.arange(len(d)), near] <= mu)

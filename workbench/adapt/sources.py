@@ -8,11 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import from_dict
 from ..datasets import load as load_dataset
+from ..datasets.reader import Dataset
 from ..errors import WorkbenchError
 from ..hashing import sha256
-from ..ingest.config import IngestConfig
+from ..ingest.pipeline import Labels, ingest
+from ..models.data import check_schema, ingest_config_of
 from ..models.model import PaternModel
 from ..models.training import TrainingData
 
@@ -24,18 +25,12 @@ class Novel:
     digests: list[str]  # per SOURCE
 
 
-def ingest_config_of(model: PaternModel) -> IngestConfig:
-    """The configuration the model's data was ingested with: new recordings are ingested the same way."""
-    raw = dict(model.meta.get("ingest_config") or {})
-    raw.pop("workbench_version", None)
-    return from_dict(IngestConfig, raw)
-
-
 def load_novel(sources: list[str], model: PaternModel, tmp: Path) -> Novel:
     """Datasets as they are; recordings ingested on the fly with the model's ingest configuration."""
-    from ..ingest.pipeline import Labels, ingest
-
-    parts, names, digests, sources_of = [], [], [], []
+    parts: list[Dataset] = []
+    names: list[str] = []
+    digests: list[str] = []
+    sources_of = []
     for i, src in enumerate(sources):
         path = Path(src)
         if not (path / "info.json").is_file():
@@ -54,18 +49,8 @@ def load_novel(sources: list[str], model: PaternModel, tmp: Path) -> Novel:
     n = sum(len(d) for d in parts)
     if n == 0:
         raise WorkbenchError("the novel set is empty (no samples)", ", ".join(sources))
-    cat = lambda f: np.concatenate([f(d) for d in parts])  # noqa: E731
-    data = TrainingData(cat(lambda d: np.asarray(d.patches)), cat(lambda d: d.views), cat(lambda d: d.features),
+    data = TrainingData(np.concatenate([np.asarray(d.patches) for d in parts]),
+                        np.concatenate([d.views for d in parts]), np.concatenate([d.features for d in parts]),
                         np.array([""] * n, dtype=object).astype(str), np.concatenate(sources_of),
-                        cat(lambda d: d.samples["time_s"].to_numpy()))
+                        np.concatenate([d.samples["time_s"].to_numpy() for d in parts]))
     return Novel(data, names, digests)
-
-
-def check_schema(model: PaternModel, ds, where: str) -> None:
-    if list(ds.feature_names) != model.feature_names:
-        raise WorkbenchError("the model and the data have different feature schemas "
-                             f"({model.n_features} vs {len(ds.feature_names)} features)", where)
-    patch = model.meta.get("patch")
-    if patch and ds.info.patch.to_dict() != patch:
-        raise WorkbenchError(f"the model and the data have different patch geometry ({patch} vs "
-                             f"{ds.info.patch.to_dict()})", where)

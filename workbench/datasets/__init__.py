@@ -1,6 +1,7 @@
 """Versioned on-disk datasets of paired samples: patches, proprioceptive features and labels, with provenance."""
 
-from .info import FORMAT_VERSION, DatasetInfo, PatchInfo, SourceInfo, describe, format_describe
+from .describe import describe, format_describe
+from .info import FORMAT_VERSION, DatasetInfo, PatchInfo, SourceInfo
 from .reader import Dataset, load
 from .writer import DatasetWriter, merge
 

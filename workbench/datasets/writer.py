@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import WorkbenchError
+from ..files import check_out, install, partial_path, remove
 from .info import CHANNELS, FILES, INFO_FILE, DatasetInfo, FeatureInfo, PatchInfo, SourceInfo, combine
 from .reader import SAMPLE_COLUMNS, _load_one, check_all, concat_rows, sample_schema
 from .stats import counts_to_json, per_terrain_counts
@@ -52,15 +53,14 @@ class DatasetWriter:
         self.config = config
         self.force = force
         self.patch = patch if patch is not None else PatchInfo()
-        _check_target(self.out, force)
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        check_out(self.out, force, replaceable=_replaceable, what="dataset")
         self._rows: pa.Table | None = None
         self._sources: list[SourceInfo] = []
         self._views = np.zeros((self.n_samples, self.n_views), dtype=bool)  # N*V bytes: small enough to hold
         self._set = np.zeros(self.n_samples, dtype=bool)  # which samples have had their patches set
-        self.out.parent.mkdir(parents=True, exist_ok=True)
-        # Per-process name: two writers aiming at the same place do not trample each other's files.
-        self._tmp = self.out.with_name(f".{self.out.name}.partial-{os.getpid()}")
-        _remove(self._tmp)
+        self._tmp = partial_path(self.out)
+        remove(self._tmp)
         self._tmp.mkdir()
         self._open = True
         try:
@@ -116,13 +116,13 @@ class DatasetWriter:
         n, arrays = self.n_samples, []
         for name, typ in SAMPLE_COLUMNS.items():
             if pa.types.is_string(typ):
-                values = list(columns[name])
+                texts = list(columns[name])
                 allowed = (str, type(None)) if name == "terrain" else str
-                bad = next((v for v in values if not isinstance(v, allowed)), _NONE)
+                bad = next((v for v in texts if not isinstance(v, allowed)), _NONE)
                 if bad is not _NONE:
                     raise ValueError(f"set_rows: {name} values must be {'str or None' if name == 'terrain' else 'str'},"
                                      f" not {type(bad).__name__}")
-                arrays.append(pa.array(values, type=typ))
+                arrays.append(pa.array(texts, type=typ))
             else:
                 values = np.asarray(columns[name])
                 if values.ndim != 1:
@@ -192,22 +192,9 @@ class DatasetWriter:
                            sources=self._sources)
 
     def _install(self) -> None:
-        if not (self.out.exists() or self.out.is_symlink()):
-            os.rename(self._tmp, self.out)
-            return
-        if not self.force:
-            raise WorkbenchError("already exists (use --force to overwrite)", self.out)
-        _check_target(self.out, self.force)
-        # Move the old dataset aside, put the new one in place, only then delete the old one.
-        old = self.out.with_name(f".{self.out.name}.old-{os.getpid()}")
-        _remove(old)
-        os.rename(self.out, old)
-        try:
-            os.rename(self._tmp, self.out)
-        except BaseException:
-            os.rename(old, self.out)
-            raise
-        _remove(old)
+        # Checked again at the end: another process may have put something at `out` during the work.
+        check_out(self.out, self.force, replaceable=_replaceable, what="dataset")
+        install(self._tmp, self.out)
 
     def abort(self) -> None:
         """Discard everything written; `out` is left as it was."""
@@ -215,13 +202,13 @@ class DatasetWriter:
         f = self.__dict__.pop("_patches", None)
         if f is not None:
             f.close()
-        _remove(self._tmp)
+        remove(self._tmp)
 
     def _check_open(self) -> None:
         if not self._open:
             raise ValueError("the dataset writer is closed")
 
-    def __enter__(self) -> "DatasetWriter":
+    def __enter__(self) -> DatasetWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -253,7 +240,8 @@ def merge(inputs: Sequence[str | os.PathLike], out: str | os.PathLike, force: bo
         start = 0
         for d in parts:
             for a in range(0, len(d), chunk):
-                w.set_patch_block(start + a, read_patch_block(d.path, a, chunk, d.patches.shape), d.views[a:a + chunk])
+                block = read_patch_block(d.paths[0], a, chunk, d.patches.shape)
+                w.set_patch_block(start + a, block, d.views[a:a + chunk])
             start += len(d)
     return Path(out)
 
@@ -270,20 +258,9 @@ def read_patch_block(folder: Path, start: int, n: int, shape: tuple[int, ...]) -
     return np.frombuffer(data, np.uint8).reshape(n, *shape[1:])
 
 
-def _check_target(out: Path, force: bool) -> None:
-    if not (out.exists() or out.is_symlink()):
-        return
-    if not force:
-        raise WorkbenchError("already exists (use --force to overwrite)", out)
-    # --force replaces a dataset, never anything else: a mistyped --out must not delete someone's directory.
-    if out.is_dir() and not out.is_symlink() and not (out / INFO_FILE).is_file() and any(out.iterdir()):
-        raise WorkbenchError("exists and is not a workbench dataset; refusing to overwrite it", out)
-    if not out.is_dir() and not out.is_symlink():
-        raise WorkbenchError("exists and is not a directory; refusing to overwrite it", out)
-
-
-def _remove(path: Path) -> None:
-    if path.is_symlink() or path.is_file():
-        path.unlink()
-    elif path.exists():
-        shutil.rmtree(path)
+def _replaceable(out: Path) -> bool:
+    """--force replaces a dataset (or an empty folder), never anything else: a mistyped --out must not delete
+    someone's folder."""
+    if out.is_symlink():
+        return True  # the link is replaced, not what it points to
+    return out.is_dir() and ((out / INFO_FILE).is_file() or not any(out.iterdir()))

@@ -12,7 +12,7 @@ import numpy as np
 from ..geometry import planar_pose
 from ..models.model import PaternModel
 from ..plan.bev import BevConfig, BevProjector
-from ..plan.costmap import CostMapConfig, cost_map, tile_valid_fraction
+from ..plan.costmap import CostMap, CostMapConfig, cost_map, tile_valid_fraction
 from ..plan.costtogo import CostToGo
 from ..plan.dwa import Plan, PlannerConfig, per_metre, plan, rollout
 from ..plan.grid import CostGrid
@@ -50,19 +50,49 @@ class Trial:
     commands: np.ndarray  # (T, 2) the (v, ω) executed at each control step: the deployment, replayable
 
 
+@dataclass(frozen=True)
+class Course:
+    """Where a trial drives: the world, from where to where, and what the robot's camera sees there."""
+
+    world: World
+    start: tuple[float, float, float]  # x, y, yaw before the trial's jitter
+    goal: tuple[float, float]
+    rig: CameraRig
+    light: Lighting
+    body_height: float  # m: where the camera rides
+
+
+@dataclass
+class Step:
+    """One control step of a trial, as a viewer is told it."""
+
+    method: str  # the table row's entity name
+    env: str
+    trial: int
+    index: int  # the control step
+    t: float  # simulated seconds since the trial began
+    frame_bgr: np.ndarray | None  # the camera frame (None for the geometric planner, which sees nothing)
+    bev_rgb: np.ndarray | None  # the BEV, masked to what the camera saw
+    cmap: CostMap | None
+    plan: Plan
+    pose: tuple[float, float, float]
+    path: np.ndarray  # (N, 2) driven so far
+
+
 class StepRecorder(Protocol):
     """What the evaluation tells a viewer: each world once, then each step (workbench.viz.trials.TrialRecorder)."""
 
     def world(self, env: str, world: World, reference: np.ndarray) -> None: ...
 
-    def step(self, method: str, env: str, trial: int, step: int, t: float, frame_bgr, bev_rgb, cmap, plan: Plan,
-             pose: tuple[float, float, float], path: np.ndarray) -> None: ...
+    def step(self, s: Step) -> None: ...
 
 
-def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float, float], model: PaternModel | None,
-              rig: CameraRig, light: Lighting, body_height: float, seed: int, cfg: LoopConfig = LoopConfig(),
+def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: LoopConfig | None = None,
               recorder: StepRecorder | None = None, label: tuple[str, str, int] = ("", "", 0)) -> Trial:
-    """Drive from `start` (jittered by `seed`) to `goal`; `model` None is the geometric planner (J_P = 0)."""
+    """Drive from the course's start (jittered by `seed`) to its goal; `model` None is the geometric planner
+    (J_P = 0). `recorder` is told every step, under `label` (method, environment, trial)."""
+    cfg = cfg or LoopConfig()
+    world, start, goal, rig = course.world, course.start, course.goal, course.rig
     rng = np.random.default_rng(seed)
     x = start[0] + rng.normal(0, cfg.start_jitter_m)
     y = start[1] + rng.normal(0, cfg.start_jitter_m)
@@ -72,8 +102,11 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
     n_max = int(np.ceil(t_max / cfg.control_dt))
     xmin, ymin, xmax, ymax = world.extent()
     margin = cfg.planner.robot_radius
-    inside = lambda xy: ((xy[..., 0] > xmin + margin) & (xy[..., 0] < xmax - margin)  # noqa: E731
-                         & (xy[..., 1] > ymin + margin) & (xy[..., 1] < ymax - margin))
+
+    def inside(xy: np.ndarray) -> np.ndarray:
+        return ((xy[..., 0] > xmin + margin) & (xy[..., 0] < xmax - margin)
+                & (xy[..., 1] > ymin + margin) & (xy[..., 1] < ymax - margin))
+
     obstacles = np.asarray(world.obstacles, float).reshape(-1, 3)
     grid = CostGrid.empty((xmin, ymin, xmax, ymax), cfg.grid_res_m, cfg.costmap.unknown_cost)
     ctg = CostToGo(grid.cost.shape, grid.origin, grid.res)
@@ -86,9 +119,9 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
     if model is None:  # nothing is learned or seen: the geometric cost-to-go never changes
         ctg.solve(np.full(grid.cost.shape, per_metre(0.0, cfg.planner)), blocked, goal)
     else:
-        renderer = Renderer(world, rig, light, body_height, np.arange(n_max + 1) * cfg.control_dt, rng)
-        proj = BevProjector(rig.camera(), planar_pose(0, 0, 0, body_height) @ rig.t_body_optical(body_height),
-                            cfg.bev)
+        h = course.body_height
+        renderer = Renderer(world, rig, course.light, h, np.arange(n_max + 1) * cfg.control_dt, rng)
+        proj = BevProjector(rig.camera(), planar_pose(0, 0, 0, h) @ rig.t_body_optical(h), cfg.bev)
         frac = tile_valid_fraction(proj.valid, cfg.costmap)
         unknown = cfg.costmap.unknown_cost
     one_step = replace(cfg.planner, horizon_s=cfg.control_dt, n_points=2)  # executing a command is an arc too
@@ -100,19 +133,20 @@ def run_trial(world: World, start: tuple[float, float, float], goal: tuple[float
     for k in range(n_max):
         frame = bev = cmap = None
         if model is not None:
-            frame = renderer.render(k, x, y, yaw, v)
+            assert renderer is not None and proj is not None  # made above for a model
             # Through JPEG as the recordings are: the model was trained on decoded frames.
-            frame = cv2.imdecode(np.frombuffer(renderer.encode(frame), np.uint8), cv2.IMREAD_COLOR)
+            jpeg = renderer.encode(renderer.render(k, x, y, yaw, v))
+            frame = np.asarray(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
             bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
             cmap = cost_map(model, bev, proj, cfg.costmap, frac)
             grid.update(cmap, x, y, yaw)
-            ctg.solve(per_metre(grid.cost, cfg.planner), blocked, goal)
+            ctg.solve(np.asarray(per_metre(grid.cost, cfg.planner)), blocked, goal)
         cost_at = None if model is None else (lambda xy: grid.lookup(xy, unknown))
         p = plan((x, y, yaw), (v, w), cfg.control_dt, ctg.lookup, cost_at, cfg.planner, obstacles, inside)
         if recorder is not None:
-            shown = None if bev is None else proj.masked(bev)
-            recorder.step(label[0], label[1], label[2], k, k * cfg.control_dt, frame, shown, cmap, p, (x, y, yaw),
-                          np.asarray(path))
+            shown = None if bev is None or proj is None else proj.masked(bev)
+            recorder.step(Step(label[0], label[1], label[2], k, k * cfg.control_dt, frame, shown, cmap, p,
+                               (x, y, yaw), np.asarray(path)))
         v, w = p.command
         if p.best < 0:  # boxed in: turn on the spot toward the goal
             v, w = 0.0, float(np.sign(np.angle(np.exp(1j * (np.arctan2(goal[1] - y, goal[0] - x) - yaw)))) or 1.0) \

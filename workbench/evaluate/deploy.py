@@ -10,7 +10,6 @@ import numpy as np
 
 from ..models.model import PaternModel
 from ..sim import robot
-from ..sim.camera import lighting
 from ..sim.simulate import Simulation, simulate
 from ..sim.world import World
 from .closed_loop import LoopConfig, Trial, run_trial
@@ -53,7 +52,6 @@ def record(world: EvalWorld, trial: Trial, seed: int, loop: LoopConfig, out: Pat
 def deploy(world: EvalWorld, model: PaternModel, seed: int, loop: LoopConfig, out: Path) -> Deployment:
     """One closed-loop run of `model` from the world's start (jittered by `seed`), recorded to `out`."""
     sim = world.sim
-    trial = run_trial(sim.world, world.start, world.goal, model, sim.config.rig, lighting(world.lighting),
-                      sim.config.robot.body_height, seed=seed, cfg=loop)
+    trial = run_trial(world.course, model, seed=seed, cfg=loop)
     record(world, trial, seed, loop, out)
     return Deployment(out, seed, trial.reached_goal, trial.duration_s, walked(sim.world, trial.path))

@@ -5,20 +5,20 @@ from __future__ import annotations
 
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from .. import __version__
+from ..errors import WorkbenchError
 from ..models.preferences import Preferences
-from ..sim.camera import lighting
 from .closed_loop import LoopConfig, StepRecorder, run_trial
 from .metrics import trial_metrics
+from .names import ABLATIONS, CROSS_WORLD
 from .reference import ReferenceConfig
 from .suite import Suite, SuiteConfig
-from .names import ABLATIONS, CROSS_WORLD
 from .tables import ENVS, METHODS, Results
 from .worlds import OPERATOR_TRUTH, EvalWorld, build
 
@@ -38,13 +38,13 @@ class EvaluateConfig:
 
     def validate(self) -> None:
         if self.trials < 1:
-            raise ValueError(f"--trials must be at least 1, not {self.trials}")
+            raise WorkbenchError(f"trials must be at least 1, not {self.trials}")
         if not 0.1 <= self.route_fraction <= 1:
-            raise ValueError(f"route_fraction must be in [0.1, 1], not {self.route_fraction:g}")
+            raise WorkbenchError(f"route_fraction must be in [0.1, 1], not {self.route_fraction:g}")
         if self.world_seed < 0 or (self.adapt_world_seed is not None and self.adapt_world_seed < 0):
-            raise ValueError("--world-seed and --adapt-world-seed must be non-negative")
+            raise WorkbenchError("world_seed and adapt_world_seed must be non-negative")
         if self.adapt_world_seed == self.world_seed:
-            raise ValueError(f"--adapt-world-seed {self.adapt_world_seed} is the world evaluated; give another")
+            raise WorkbenchError(f"adapt_world_seed {self.adapt_world_seed} is the world evaluated; give another")
         self.loop.validate()
 
 
@@ -71,14 +71,14 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
     log = log or (lambda msg: None)
     unknown = [m for m in methods if m not in METHODS] + [e for e in envs if e not in ENVS]
     if unknown:
-        raise ValueError(f"unknown method or environment: {', '.join(unknown)}")
+        raise WorkbenchError(f"unknown method or environment: {', '.join(unknown)}")
     cross = cfg.adapt_world_seed is not None
     todo = cells(envs, methods, cfg.ablations, cross)
     t0 = time.perf_counter()
     suite = Suite(work, model_path, known, truth, cfg.suite, cfg.loop, log)  # checks the inputs before any work
     worlds = {e: build(e, cfg.world_seed, truth, cfg.route_fraction, cfg.reference) for e in envs}
     others = {e: build(e, cfg.adapt_world_seed, truth, cfg.route_fraction, cfg.reference)
-              for e in envs if cross and e != "1"}
+              for e in envs if cfg.adapt_world_seed is not None and e != "1"}
     if recorder is not None:
         for w in worlds.values():
             recorder.world(w.key, w.sim.world, w.reference)
@@ -91,9 +91,8 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
             results.mark_degenerate(row, env)
         sim = world.sim
         for k in range(cfg.trials):
-            trial = run_trial(sim.world, world.start, world.goal, model, sim.config.rig, lighting(world.lighting),
-                              sim.config.robot.body_height, seed=hash_seed(cfg.seed, k), cfg=cfg.loop,
-                              recorder=recorder, label=(_entity(row), env, k))
+            trial = run_trial(world.course, model, seed=hash_seed(cfg.seed, k), cfg=cfg.loop, recorder=recorder,
+                              label=(_entity(row), env, k))
             # Scored from the trial's own jittered start, against the reference from there.
             results.add(row, env, trial_metrics(trial.path, world.reference_from(trial.start), sim.world,
                                                 world.rank, trial.reached_goal, trial.duration_s, goal=world.goal))

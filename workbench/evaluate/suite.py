@@ -6,25 +6,27 @@ from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Callable
+from typing import Any
 
 import numpy as np
 
 from .. import __version__
 from ..adapt.pipeline import AdaptConfig, adapt
-from ..adapt.sources import check_schema, ingest_config_of
-from ..cliutil import write_atomic
+from ..adapt.report import AdaptReport
 from ..datasets.reader import load as load_dataset
 from ..errors import WorkbenchError
+from ..files import write_text
 from ..hashing import sha256
 from ..ingest.pipeline import Labels, ingest
+from ..models.data import check_schema, ingest_config_of, train_from_datasets
 from ..models.model import PaternModel, load
 from ..models.preferences import Preferences
 from ..models.rca import RcaConfig, train_rca_from_datasets
-from ..models.train_cli import train_from_datasets
 from ..models.training import config_of
+from ..records import RecordError, from_json, to_json
 from ..sim.scenarios import scenario
 from ..sim.simulate import SimConfig, simulate
 from .closed_loop import LoopConfig
@@ -69,11 +71,12 @@ class Suite:
         self.loop = loop  # the deployments drive as the trials do
         self.log = log or (lambda msg: None)
         if self.work.exists() and not self.work.is_dir():
-            raise WorkbenchError("--work must be a folder (or absent), not a file", self.work)
+            raise WorkbenchError("the work folder must be a folder (or absent), not a file", self.work)
         self.base = load(model_path)
         self.known_terrains = self._check_known()
         self._models: dict[str, PaternModel | None] = {}
-        self._probe = None  # (labels, patches, views) the cost spread is measured on
+        # (labels, patches, views) the cost spread is measured on, loaded on first use
+        self._probe: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.provenance: dict[str, dict] = {}
         self.inputs = {"model": sha256(model_path), "known": [sha256(k) for k in known], "suite": asdict(cfg),
                        "truth": truth.to_json(), "workbench": __version__}
@@ -86,7 +89,7 @@ class Suite:
         check_schema(self.base, ds, where)
         labels = {t for t in ds.labels if t is not None}
         if not labels:
-            raise WorkbenchError("--known needs labeled datasets (ingest with --terrain or --labels)", where)
+            raise WorkbenchError("the known datasets must be labeled (ingested with a terrain or label ranges)", where)
         unranked = sorted(labels - set(self.truth.terrains))
         if unranked:
             raise WorkbenchError(f"the operator's ranking over the evaluation worlds has no place for "
@@ -149,7 +152,7 @@ class Suite:
         base_path = self._no_jitter_base() if no_jitter else self.model_path
         cfg = AdaptConfig(seed=self.cfg.seed, **settings)
         report_path = self.work / "models" / f"{name}.report.json"
-        novel = sorted({t for t in world.sim.world.terrains} - self.known_terrains)
+        novel = sorted(set(world.sim.world.terrains) - self.known_terrains)
         walked = {t: round(sum(d["walked_m"].get(t, 0.0) for d in deployments), 2) for t in novel}
         for t, m in walked.items():
             if m == 0:
@@ -161,31 +164,37 @@ class Suite:
                      f"(world seed {world.world_seed}){f' ({method})' if method != 'patern+' else ''}")
             plus, report = adapt(base_path, self.known, sources, cfg, heldout=heldout,
                                  truth=self.truth.restricted(self.known_terrains | world_terrains()))
-            for c in report["clusters"]:
-                self.log(f"  {c['name']}: {c['n_samples']} samples, decision {c['decision']} ({c['decided_by']})")
-            write_atomic(report_path, json.dumps(report, indent=1, default=str, allow_nan=False) + "\n")
+            for c in report.clusters:
+                self.log(f"  {c.name}: {c.n_samples} samples, decision {c.decision} ({c.decided_by})")
+            write_text(report_path, json.dumps(to_json(report), indent=1, allow_nan=False) + "\n")
             if plus is None:
-                why = "no novel cluster could be extrapolated" if report["clusters"] else "nothing was novel"
+                why = "no novel cluster could be extrapolated" if report.clusters else "nothing was novel"
                 self.log(f"{name}: {why}; PATERN⁺ is PATERN⁻ here")
                 return load(base_path)
             return plus
 
         model = self._cached(name, {"sources": [sha256(s) for s in sources], "heldout": heldout,
                                     "adapt": asdict(cfg), "no_jitter": no_jitter}, build)
-        report = json.loads(report_path.read_text())
+        try:
+            report = from_json(AdaptReport, json.loads(report_path.read_text()))
+        except (RecordError, json.JSONDecodeError) as e:
+            raise WorkbenchError(f"cached adapt report is damaged ({e}); delete it to rebuild", report_path) from None
+        in_sample = {"metrics_before": report.metrics_before, "metrics_after": report.metrics_after}
         self.provenance[name] = {
             "adapted_in": {"env": world.key, "world_seed": world.world_seed}, "deployments": deployments,
-            "novel_walked_m": walked, "retrained": bool(report.get("retrained", False)),
-            "clusters": [{k: c.get(k) for k in ("name", "n_samples", "decision", "decided_by", "assigned_terrain")}
-                         for c in report["clusters"]],
-            "novel_fraction_by_signal": [{k: s.get(k) for k in ("source", "novel_fraction", "novel_fraction_by_signal")}
-                                         for s in report["per_source"]],
-            "metrics_in_sample": {k: report[k] for k in ("metrics_before", "metrics_after") if k in report},
-            "metrics_out_of_sample": report.get("metrics_out_of_sample"),
+            "novel_walked_m": walked, "retrained": bool(report.retrained),
+            "clusters": [{"name": c.name, "n_samples": c.n_samples, "decision": c.decision,
+                          "decided_by": c.decided_by, "assigned_terrain": c.assigned_terrain}
+                         for c in report.clusters],
+            "novel_fraction_by_signal": [{"source": s.source, "novel_fraction": s.novel_fraction,
+                                          "novel_fraction_by_signal": s.novel_fraction_by_signal}
+                                         for s in report.per_source],
+            "metrics_in_sample": to_json({k: m for k, m in in_sample.items() if m is not None}),
+            "metrics_out_of_sample": to_json(report.metrics_out_of_sample),
         }
         return model
 
-    def _spread(self, model: PaternModel) -> dict:
+    def _spread(self, model: PaternModel) -> dict[str, Any]:
         """Mean cost exp(-u_vis) per terrain of the worlds, on the known data and the daytime walks."""
         if self._probe is None:
             ds = load_dataset([str(p) for p in self.known + self._walks()])
@@ -237,7 +246,7 @@ class Suite:
         meta = rec.with_suffix(".json")
         self._once(rec, {"deployment": world.key, "world_seed": world.world_seed, "j": j, "seed": seed,
                          "start": world.start, "loop": asdict(self.loop)},
-                   lambda: write_atomic(meta, json.dumps(deploy(world, self.base, seed, self.loop, rec).to_json(),
+                   lambda: write_text(meta, json.dumps(deploy(world, self.base, seed, self.loop, rec).to_json(),
                                                          indent=1) + "\n"))
         return json.loads(meta.read_text())
 
@@ -254,7 +263,7 @@ class Suite:
         if path.is_dir():
             shutil.rmtree(path)
         make()
-        stamp.write_text(key)
+        write_text(stamp, key)
 
     def _cached(self, name: str, extra: dict, make: Callable[[], PaternModel]) -> PaternModel:
         path = self.work / "models" / name

@@ -10,7 +10,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .metrics import TrialMetrics
-
 from .names import DEGENERATE_SPREAD, ENVS, METHOD_NAMES, METHODS, ROW_NAMES, ROWS  # noqa: F401 - re-exported
 
 _CSV_FIELDS = ("method", "env", "trial", "hausdorff_m", "hausdorff_driven_to_ref_m", "hausdorff_ref_to_driven_m",

@@ -7,9 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import WorkbenchError
 from ..models.preferences import Preferences
+from ..sim.camera import lighting
 from ..sim.simulate import SimConfig, Simulation, plan
 from ..sim.world import World
+from .closed_loop import Course
 from .metrics import densify
 from .reference import ReferenceConfig, ReferenceField
 
@@ -25,11 +28,11 @@ def env_key(env: str, lighting: str | None = None) -> str:
     e = env.removeprefix("env").upper()
     if e in ENV_SCENARIOS:
         if lighting and ENV_SCENARIOS[e][1] != lighting:
-            raise ValueError(f"--env {env} is already {ENV_SCENARIOS[e][1]}; drop --lighting {lighting}")
+            raise WorkbenchError(f"environment {env} is already {ENV_SCENARIOS[e][1]}; it takes no other lighting")
         return e
     key = e if e == "1" else f"{e}-{(lighting or 'day')[0].upper()}"
     if key not in ENV_SCENARIOS:
-        raise ValueError(f"unknown environment {env!r}{f' at {lighting}' if lighting else ''}; "
+        raise WorkbenchError(f"unknown environment {env!r}{f' at {lighting}' if lighting else ''}; "
                          f"choose one of {', '.join(ENV_SCENARIOS)} (or 1, 2, 3 with --lighting day|night)")
     return key
 
@@ -50,6 +53,12 @@ class EvalWorld:
     def reference_from(self, start) -> np.ndarray:
         return self.field.path_from(start[:2])
 
+    @property
+    def course(self) -> Course:
+        """What a trial in this world drives: from the start to the goal, seeing as the simulated rig does."""
+        return Course(self.sim.world, self.start, self.goal, self.sim.config.rig, lighting(self.lighting),
+                      self.sim.config.robot.body_height)
+
 
 def build(key: str, world_seed: int = 0, truth: Preferences = OPERATOR_TRUTH, route_fraction: float = 1.0,
           reference: ReferenceConfig = ReferenceConfig()) -> EvalWorld:
@@ -61,12 +70,14 @@ def build(key: str, world_seed: int = 0, truth: Preferences = OPERATOR_TRUTH, ro
     sim = plan(SimConfig(scenario, seed=world_seed, lighting=lighting))
     sc = sim.scenario
     route = np.asarray(sc.route, float)
-    goal = tuple(float(g) for g in sc.goal)
+    assert sc.goal is not None, f"scenario {scenario} has no goal"
+    goal = (float(sc.goal[0]), float(sc.goal[1]))
     fraction = route_fraction
     while fraction < 1 and terrains_met(sim.world, route, 1.0 - fraction, goal) != set(sim.world.terrains):
         fraction = min(1.0, round(fraction + 0.05, 10))
     # Set down on the path, facing along it, as an operator would start a run.
-    start = _along(route, 1.0 - fraction) if fraction < 1 else (*map(float, sc.start[:2]), _heading(route, 0.0))
+    start = (_along(route, 1.0 - fraction) if fraction < 1
+             else (float(sc.start[0]), float(sc.start[1]), _heading(route, 0.0)))
     field = ReferenceField(sim.world, goal, truth.rank, reference)
     return EvalWorld(key, lighting, sim, start, goal, field.path_from(start[:2]), truth.rank, field, world_seed,
                      fraction)

@@ -52,5 +52,6 @@ def calibrate(streams: Streams, fallback: CameraFallback, ground_z: float) -> tu
         if info.model not in ("plumb_bob", "rational_polynomial"):
             notes.append(f"distortion model {info.model!r} is not supported; image used as if undistorted")
         else:
-            undistort = cv2.initUndistortRectifyMap(info.k, info.d, None, info.k, (info.width, info.height), cv2.CV_16SC2)
+            undistort = cv2.initUndistortRectifyMap(info.k, info.d, None, info.k, (info.width, info.height),
+                                                    cv2.CV_16SC2)
     return Calibration(camera, t_body_cam, source, undistort), notes

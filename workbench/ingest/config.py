@@ -1,9 +1,11 @@
-"""Ingest settings, with the paper's and the original code's values as defaults; `--topics FILE.toml` fills them."""
+"""Ingest settings, with the paper's and the original code's values as defaults; a TOML file's tables (topics,
+sampling, features, camera_fallback, gaps) override them."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..errors import WorkbenchError
 from .features import FeatureConfig
 
 
@@ -62,24 +64,36 @@ class IngestConfig:
     ground_z: float = 0.0  # height of the ground in the odometry frame, m (Spot's odom: ground at 0)
 
     def validate(self) -> None:
-        """A one-line error for settings no log can be ingested with."""
-        from ..errors import WorkbenchError
-
+        """A one-line error naming the setting by its TOML path, for settings no log can be ingested with."""
         s, f = self.sampling, self.features
-        checks = [(s.spacing_m >= 0.01, "sampling.spacing_m must be at least 0.01 m"),
-                  (1 <= s.n_views <= 64, "sampling.n_views must be 1-64"),
-                  (8 <= s.patch_px <= 512, "sampling.patch_px must be 8-512"),
-                  (s.px_per_m > 0, "sampling.px_per_m must be positive"),
-                  (0 <= s.max_empty_fraction < 1, "sampling.max_empty_fraction must be in [0, 1)"),
-                  (s.max_view_distance_m > 0 and s.max_travel_back_m > 0, "sampling distances must be positive"),
-                  (f.window_s > 0 and f.inertial_rate_hz > 0 and f.slow_rate_hz > 0,
-                   "features.window_s and the rates must be positive"),
-                  (all(b > 0 for b in f.inertial_bands + f.slow_bands), "feature bands must be positive"),
-                  (list(f.inertial_bands) == sorted(set(f.inertial_bands)) and len(f.inertial_bands) >= 2
-                   and list(f.slow_bands) == sorted(set(f.slow_bands)) and len(f.slow_bands) >= 2,
-                   "feature bands must be increasing, at least two edges each"),
-                  (max(f.inertial_bands) <= f.inertial_rate_hz / 2 and max(f.slow_bands) <= f.slow_rate_hz / 2,
-                   "feature bands must stay below each rate's Nyquist frequency")]
-        for ok, msg in checks:
+        checks: list[tuple[str, object, bool, str]] = [  # (setting, value, acceptable, what it must be)
+            ("sampling.spacing_m", s.spacing_m, s.spacing_m >= 0.01, "at least 0.01 m"),
+            ("sampling.n_views", s.n_views, 1 <= s.n_views <= 64, "1-64"),
+            ("sampling.patch_px", s.patch_px, 8 <= s.patch_px <= 512, "8-512"),
+            ("sampling.px_per_m", s.px_per_m, s.px_per_m > 0, "positive"),
+            ("sampling.max_empty_fraction", s.max_empty_fraction, 0 <= s.max_empty_fraction < 1, "in [0, 1)"),
+            ("sampling.max_view_distance_m", s.max_view_distance_m, s.max_view_distance_m > 0, "positive"),
+            ("sampling.max_travel_back_m", s.max_travel_back_m, s.max_travel_back_m > 0, "positive"),
+            ("features.window_s", f.window_s, f.window_s > 0, "positive"),
+            ("features.inertial_rate_hz", f.inertial_rate_hz, f.inertial_rate_hz > 0, "positive"),
+            ("features.slow_rate_hz", f.slow_rate_hz, f.slow_rate_hz > 0, "positive"),
+        ]
+        for name, bands, rate in (("inertial", f.inertial_bands, f.inertial_rate_hz),
+                                  ("slow", f.slow_bands, f.slow_rate_hz)):
+            checks += [
+                (f"features.{name}_bands", bands, all(b > 0 for b in bands), "positive"),
+                (f"features.{name}_bands", bands, list(bands) == sorted(set(bands)) and len(bands) >= 2,
+                 "increasing, at least two edges"),
+                (f"features.{name}_bands", bands, max(bands, default=0) <= rate / 2,
+                 f"below the Nyquist frequency of features.{name}_rate_hz ({rate / 2:g} Hz)"),
+            ]
+        for name, value, ok, rule in checks:
             if not ok:
-                raise WorkbenchError(msg)
+                raise WorkbenchError(f"{name} must be {rule}, not {_show(value)}")
+
+
+def _show(value: object) -> str:
+    """A setting's value as the TOML file spells it: -1, 0.5, [0.5, 1.5]."""
+    if isinstance(value, tuple | list):
+        return "[" + ", ".join(map(_show, value)) + "]"
+    return f"{value:g}" if isinstance(value, float) else repr(value) if isinstance(value, str) else str(value)

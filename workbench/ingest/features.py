@@ -26,8 +26,8 @@ class FeatureConfig:
 
 # Channel groups and names, in vector order. Feet are optional: ROS2 Spot drivers publish no terrain state.
 INERTIAL = ("ang_vel_x", "ang_vel_y", "lin_acc_z")
-JOINTS = tuple(f"{leg}_{j}_{q}" for q in ("pos", "vel") for leg in ("front_left", "front_right", "rear_left", "rear_right")
-               for j in ("hip_x", "hip_y", "knee"))
+JOINTS = tuple(f"{leg}_{j}_{q}" for q in ("pos", "vel")
+               for leg in ("front_left", "front_right", "rear_left", "rear_right") for j in ("hip_x", "hip_y", "knee"))
 FEET = ("pen_mean_fl", "pen_mean_fr", "pen_mean_rl", "pen_mean_rr", "contact_fraction", "slip")
 GROUPS = {"inertial": INERTIAL, "joints": JOINTS, "feet": FEET}
 
@@ -65,7 +65,8 @@ def channel_features(x: np.ndarray, rate: float, bands: tuple[float, ...], stats
     return feats.reshape(*feats.shape[:-2], -1)
 
 
-def window_features(inertial: np.ndarray, joints: np.ndarray, feet: np.ndarray | None, cfg: FeatureConfig) -> np.ndarray:
+def window_features(inertial: np.ndarray, joints: np.ndarray, feet: np.ndarray | None,
+                    cfg: FeatureConfig) -> np.ndarray:
     """Feature vectors of windows: inertial (..., n_i, 3) at the inertial rate, joints (..., n_s, 24) and
     feet (..., n_s, 6) or None at the slow rate; batches of windows go through in one call."""
     parts = [channel_features(inertial, cfg.inertial_rate_hz, cfg.inertial_bands, cfg.stats),

@@ -5,10 +5,10 @@ from __future__ import annotations
 import dataclasses
 import shutil
 import tempfile
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -22,12 +22,10 @@ from ..ros.reader import open_recording
 from . import labels as labelling
 from .calibration import calibrate
 from .config import IngestConfig
-from .features import GROUPS, feature_names
 from .patches import extract_patches
-from .sampling import plan_samples
+from .samples import usable_samples
 from .streams import read_streams
 from .topics import resolve
-from .windows import proprio_features
 
 
 @dataclass(frozen=True)
@@ -51,53 +49,46 @@ def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: 
                      progress: Callable[[str, float], None] | None = None) -> ShardReport:
     """Write the one-recording dataset of `path` to `out`; `progress(stage, fraction)` as it goes."""
     path = Path(path)
-    rec = open_recording(path)
-    notes = list(rec.warnings)
-    roles = resolve(rec, config.topics)
-    streams = read_streams(rec, roles)
-    notes += streams.notes
-    if progress:
-        progress("read", 0.4)
-    duration = (streams.end_ns - streams.start_ns) / 1e9
-    if labels.ranges is not None:
-        labelling.check_ranges_fit(list(labels.ranges), duration, labels.path, path)
-    calib, cal_notes = calibrate(streams, config.camera_fallback, config.ground_z)
-    notes += cal_notes
-    plan, dropped = plan_samples(streams, calib, config.sampling, config.gaps, config.ground_z)
-    feats, usable, d2 = proprio_features(streams, plan.t, config.features, config.gaps)
-    for k, v in d2.items():
-        dropped[k] = dropped.get(k, 0) + v
-    keep = np.flatnonzero(usable)
-    if keep.size == 0:
-        why = "; ".join(f"{k}: {v}" for k, v in dropped.items()) or "the robot did not move"
-        raise WorkbenchError(f"no samples: no pose along the path has both a camera view and proprioception ({why})",
-                             path)
-    plan = dataclasses.replace(plan, **{f.name: getattr(plan, f.name)[keep] for f in dataclasses.fields(plan)})
-    feats = feats[keep]
-    time_s = (plan.t - streams.start_ns) / 1e9
-    terrain = labelling.assign(time_s, labels.terrain, list(labels.ranges) if labels.ranges is not None else None)
-    groups = {g: (g != "feet" or streams.feet is not None) for g in GROUPS}
-    names = feature_names(config.features, tuple(g for g, on in groups.items() if on))
-    assert len(names) == feats.shape[1]
-    if streams.feet_missing:
-        notes.append(f"feet features absent: {streams.feet_missing}")
-    n, v = plan.frames.shape
-    patch = PatchInfo(size_px=config.sampling.patch_px, px_per_m=config.sampling.px_per_m)
-    with DatasetWriter(out, n, v, names, groups, _config_dict(config), patch=patch) as writer:
-        bad = extract_patches(rec, roles.camera, roles.camera_type, streams.camera_log_order, plan, calib,
-                              config.sampling.patch_px, writer.set_patches,
-                              (lambda k: progress("patches", 0.4 + 0.6 * k / n)) if progress else None)
-        if bad:
-            notes.append(f"{roles.camera}: {bad} frames could not be decoded; their views are marked invalid")
-        writer.set_rows({
-            "id": [f"{source_label}:{i}" for i in range(n)], "source": np.zeros(n, np.int32), "time_s": time_s,
-            "stamp_ns": plan.t, "x": plan.x, "y": plan.y, "yaw": plan.yaw, "speed": plan.speed, "terrain": terrain,
-            "features": feats,
-        })
-        writer.add_source(SourceInfo(path=str(path), size_bytes=_size(path), sha256=sha256(path), format=rec.format,
-                                     duration_s=duration, n_samples=n, dropped=dict(sorted(dropped.items())),
-                                     warnings=notes))
-    return ShardReport(str(path), n, per_terrain_counts(terrain), dict(sorted(dropped.items())), notes, duration)
+    with open_recording(path) as rec:  # a bag holds its files open until closed
+        notes = list(rec.warnings)
+        roles = resolve(rec, config.topics)
+        streams = read_streams(rec, roles)
+        notes += streams.notes
+        if progress:
+            progress("read", 0.4)
+        duration = (streams.end_ns - streams.start_ns) / 1e9
+        if labels.ranges is not None:
+            labelling.check_ranges_fit(list(labels.ranges), duration, labels.path, path)
+        calib, cal_notes = calibrate(streams, config.camera_fallback, config.ground_z)
+        notes += cal_notes
+        usable = usable_samples(streams, calib, config)
+        plan, feats, names, groups, dropped = (usable.plan, usable.features, usable.feature_names, usable.groups,
+                                               usable.dropped)
+        if len(usable) == 0:
+            why = "; ".join(f"{k}: {v}" for k, v in dropped.items()) or "the robot did not move"
+            raise WorkbenchError("no samples: no pose along the path has both a camera view and proprioception "
+                                 f"({why})", path)
+        time_s = (plan.t - streams.start_ns) / 1e9
+        terrain = labelling.assign(time_s, labels.terrain, list(labels.ranges) if labels.ranges is not None else None)
+        if streams.feet_missing:
+            notes.append(f"feet features absent: {streams.feet_missing}")
+        n, v = plan.frames.shape
+        patch = PatchInfo(size_px=config.sampling.patch_px, px_per_m=config.sampling.px_per_m)
+        with DatasetWriter(out, n, v, names, groups, _config_dict(config), patch=patch) as writer:
+            bad = extract_patches(rec, roles.camera, roles.camera_type, streams.camera_log_order, plan, calib,
+                                  config.sampling.patch_px, writer.set_patches,
+                                  (lambda k: progress("patches", 0.4 + 0.6 * k / n)) if progress else None)
+            if bad:
+                notes.append(f"{roles.camera}: {bad} frames could not be decoded; their views are marked invalid")
+            writer.set_rows({
+                "id": [f"{source_label}:{i}" for i in range(n)], "source": np.zeros(n, np.int32), "time_s": time_s,
+                "stamp_ns": plan.t, "x": plan.x, "y": plan.y, "yaw": plan.yaw, "speed": plan.speed, "terrain": terrain,
+                "features": feats,
+            })
+            writer.add_source(SourceInfo(path=str(path), size_bytes=_size(path), sha256=sha256(path), format=rec.format,
+                                         duration_s=duration, n_samples=n, dropped=dict(sorted(dropped.items())),
+                                         warnings=notes))
+        return ShardReport(str(path), n, per_terrain_counts(terrain), dict(sorted(dropped.items())), notes, duration)
 
 
 def _size(path: Path) -> int:
@@ -121,7 +112,7 @@ def ingest(paths: list[str | Path], out: str | Path, config: IngestConfig, label
     config.validate()
     out = Path(out)
     if out.exists() and not force:
-        raise WorkbenchError("already exists (use --force to overwrite)", out)
+        raise WorkbenchError("already exists (pass force=True to replace it)", out)
     if not out.parent.exists():
         raise WorkbenchError("output folder does not exist", out.parent)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.shards-", dir=out.parent))

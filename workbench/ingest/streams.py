@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from ..errors import WorkbenchError
 from ..geometry import quat_to_matrix, transform, yaw_of
-from ..ros.reader import Recording, field as msg_field, stamp_ns
+from ..ros.reader import Recording, stamp_ns
+from ..ros.reader import field as msg_field
 from .features import JOINTS
 from .topics import Roles
 
@@ -59,7 +61,9 @@ class _Collector:
     BLOCK = 4096
 
     def __init__(self, name: str):
-        self.name, self.t, self.v, self.log_fallback = name, [], [], 0
+        self.name, self.log_fallback = name, 0
+        self.t: list[int] = []  # stamps since the last pack, ns
+        self.v: list[Any] = []  # and their value tuples
         self._t_blocks: list[np.ndarray] = []
         self._v_blocks: list[np.ndarray] = []
 
@@ -159,8 +163,9 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
             camera_frame = camera_frame or msg.header.frame_id
         elif m.topic == roles.camera_info:
             if info is None:
-                info = CameraInfo(int(msg.width), int(msg.height), np.asarray(msg_field(msg, "k"), float).reshape(3, 3),
-                                  np.asarray(msg_field(msg, "d"), float), str(msg.distortion_model), msg.header.frame_id)
+                k = np.asarray(msg_field(msg, "k"), float).reshape(3, 3)
+                info = CameraInfo(int(msg.width), int(msg.height), k, np.asarray(msg_field(msg, "d"), float),
+                                  str(msg.distortion_model), msg.header.frame_id)
         elif m.topic in (roles.tf_static, roles.tf):
             for tf in msg.transforms:
                 if m.topic == roles.tf and tf.child_frame_id == body:
@@ -173,30 +178,27 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
         notes.append(f"{roles.joints}: {bad_joints} messages lack the 12 leg joints; skipped")
     if info is None or info.k[0, 0] <= 0:
         raise WorkbenchError(f"{roles.camera_info} carries no usable intrinsics", rec.path)
-    series = {
-        "imu": imu.series(notes, 3), "joints": joints.series(notes, 24), "odom": odom.series(notes, 4),
-        "feet": feet.series(notes, 6) if len(feet) else None,
-    }
-    for name, s in series.items():
+    imu_s, joints_s, odom_s = imu.series(notes, 3), joints.series(notes, 24), odom.series(notes, 4)
+    feet_s = feet.series(notes, 6) if len(feet) else None
+    for name, s in (("imu", imu_s), ("joints", joints_s), ("odom", odom_s), ("feet", feet_s)):
         if s is not None and len(s.t) < 2:
             raise WorkbenchError(f"{name} topic has {len(s.t)} usable messages; cannot ingest", rec.path)
-    if not np.isfinite(series["imu"].v).all():
-        bad = np.flatnonzero(~np.isfinite(series["imu"].v).all(1))
+    start_ns, end_ns = rec.start_ns, rec.end_ns
+    assert start_ns is not None and end_ns is not None  # the recording has messages: those just read
+    if not np.isfinite(imu_s.v).all():
+        bad = np.flatnonzero(~np.isfinite(imu_s.v).all(1))
         raise WorkbenchError(f"{roles.imu} has NaN or infinite values in {len(bad)} messages "
-                             f"(first at {(series['imu'].t[bad[0]] - rec.start_ns) / 1e9:.2f} s)", rec.path)
-    for name in ("joints", "odom"):
-        v = series[name].v
-        if name == "joints":
-            v = v[:, :12]
+                             f"(first at {(imu_s.t[bad[0]] - start_ns) / 1e9:.2f} s)", rec.path)
+    for name, v in (("joints", joints_s.v[:, :12]), ("odom", odom_s.v)):
         if not np.isfinite(v).all():
             raise WorkbenchError(f"{name} topic has NaN or infinite values", rec.path)
-    j = series["joints"]
+    j = joints_s
     if np.isnan(j.v[:, 12:]).any():  # drivers that publish no velocities: differentiate positions
         j.v[:, 12:] = np.gradient(j.v[:, :12], j.t / 1e9, axis=0)
-    series["odom"].v[:, 3] = np.unwrap(series["odom"].v[:, 3])
+    odom_s.v[:, 3] = np.unwrap(odom_s.v[:, 3])
     # Frames keep their log-order index (the second pass finds them by it), so they are sorted, not deduplicated.
     cam_t = camera.series(notes, 1, dedupe=False).t
     order = np.argsort(cam_t, kind="stable")
-    return Streams(series["imu"], j, series["feet"], series["odom"], cam_t[order], order, camera_frame or info.frame_id,
-                   info, body or "body", odom_frame or "odom", static, int(rec.start_ns), int(rec.end_ns),
-                   feet_missing if series["feet"] is None else None, notes)
+    return Streams(imu_s, j, feet_s, odom_s, cam_t[order], order, camera_frame or info.frame_id, info,
+                   body or "body", odom_frame or "odom", static, int(start_ns), int(end_ns),
+                   feet_missing if feet_s is None else None, notes)

@@ -25,9 +25,10 @@ REQUIRED = ("camera", "camera_info", "imu", "joints", "odometry")
 # Known names, most specific first: what `workbench simulate` and the paper's robot write, the ROS1 Spot
 # driver, and spot_ros2 (whose topics live under /<spot_name>/).
 DEFAULTS = {
-    "camera": [r"/camera/rgb/image_raw/compressed", r"/spot/camera/frontleft/image", r"/[^/]+/camera/frontleft/compressed",
-               r"/[^/]+/camera/frontleft/image"],
-    "camera_info": [r"/camera/rgb/camera_info", r"/spot/camera/frontleft/camera_info", r"/[^/]+/camera/frontleft/camera_info"],
+    "camera": [r"/camera/rgb/image_raw/compressed", r"/spot/camera/frontleft/image",
+               r"/[^/]+/camera/frontleft/compressed", r"/[^/]+/camera/frontleft/image"],
+    "camera_info": [r"/camera/rgb/camera_info", r"/spot/camera/frontleft/camera_info",
+                    r"/[^/]+/camera/frontleft/camera_info"],
     "imu": [r"/vectornav/IMU", r"/[^/]+/imu_sensor_broadcaster/imu", r"/imu"],
     "joints": [r"/joint_states", r"/[^/]+/joint_states"],
     "feet": [r"/spot/status/feet", r"/[^/]+/status/feet"],
@@ -61,18 +62,21 @@ def resolve(rec: Recording, overrides: TopicMap) -> Roles:
         name = getattr(overrides, role)
         if name:
             if name not in present:
-                raise WorkbenchError(f"topic map names {name} for {role}, but the log has no such topic; "
+                raise WorkbenchError(f"topics.{role} is {name}, but the log has no such topic; "
                                      f"topics present: {listing}", rec.path)
             if present[name] not in types:
-                raise WorkbenchError(f"topic {name} is {present[name]}, not the {role} type {types[0]}", rec.path)
+                raise WorkbenchError(f"topics.{role} is {name}, a {present[name]}, not the {role} type {types[0]}",
+                                     rec.path)
             chosen[role] = name
             continue
         chosen[role] = _find(role, types, present, chosen, rec, listing)
+    found: dict[str, str] = {}
     for role in REQUIRED:
-        if chosen[role] is None:
+        if (name := chosen[role]) is None:
             raise WorkbenchError(f"no {role} topic ({' or '.join(TYPES[role])}); topics present: {listing}", rec.path)
-    cam = chosen["camera"]
-    return Roles(cam, chosen["camera_info"], chosen["imu"], chosen["joints"], chosen["odometry"], chosen["feet"],
+        found[role] = name
+    cam = found["camera"]
+    return Roles(cam, found["camera_info"], found["imu"], found["joints"], found["odometry"], chosen["feet"],
                  chosen["tf"], chosen["tf_static"], present[cam])
 
 
@@ -92,8 +96,8 @@ def _find(role, types, present, chosen, rec, listing) -> str | None:
     if len(candidates) == 1:
         return candidates[0]
     if len(candidates) > 1:
-        raise WorkbenchError(f"several {role} topics ({', '.join(candidates)}); name one in a topic map "
-                             f"(--topics FILE.toml, [topics] {role} = \"...\")", rec.path)
+        raise WorkbenchError(f"several {role} topics ({', '.join(candidates)}); choose one with the setting "
+                             f"topics.{role} ([topics] {role} = \"...\")", rec.path)
     return None
 
 

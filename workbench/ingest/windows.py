@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import GapConfig
 from ..signal import anti_alias
+from .config import GapConfig
 from .features import FeatureConfig, window_features
 from .sampling import gap_mask
 from .streams import Series, Streams

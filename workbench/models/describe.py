@@ -4,20 +4,21 @@ from __future__ import annotations
 
 from typing import Any
 
-from .model import PaternModel
+from ..records import to_json
+from .model import FORMAT, PaternModel
 from .networks import n_parameters
 
 
 def describe_model(model: PaternModel, path: str) -> dict[str, Any]:
     m = model.meta
     return {
-        "path": path, "kind": "model", "format": m.get("format"), "version": m.get("version"),
-        "stage": m.get("stage", "patern-"), "preferences": m.get("preferences"),
+        "path": path, "kind": "model", "format": FORMAT, "version": model.file_version, "stage": m.stage,
+        "preferences": m.preferences,
         "parameters": {name: n_parameters(mod) for name, mod in model.modules().items()},
-        "n_features": model.n_features, "feature_groups": m.get("feature_groups"),
-        "metrics": m.get("metrics", {}), "clusters": m.get("clusters", {}), "datasets": m.get("datasets", []),
-        "training": {k: v for k, v in (m.get("training") or {}).items() if k != "history"},
-        "adaptation": m.get("adaptation"), "versions": m.get("versions", {}),
+        "n_features": model.n_features, "feature_groups": m.feature_groups, "metrics": m.metrics,
+        "clusters": to_json(m.clusters), "datasets": to_json(m.datasets),
+        "training": {k: v for k, v in to_json(m.training or {}).items() if k != "history"},
+        "adaptation": to_json(m.adaptation), "versions": m.versions,
     }
 
 

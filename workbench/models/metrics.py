@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .meta import LatentCluster
+
 
 def triplet_accuracy(anchor: np.ndarray, positive: np.ndarray, negative: np.ndarray) -> float:
     """Fraction of triplets whose positive is nearer the anchor than the negative."""
@@ -59,12 +61,11 @@ def agreement(u_vis: np.ndarray, u_pro: np.ndarray) -> tuple[float, float]:
     return mse, corr
 
 
-def clusters(embeddings: np.ndarray, labels: np.ndarray) -> dict[str, dict]:
+def clusters(embeddings: np.ndarray, labels: np.ndarray) -> dict[str, LatentCluster]:
     """Per terrain: centroid, spread (RMS distance to the centroid) and count."""
     out = {}
     for t in sorted(set(labels)):
         e = embeddings[labels == t]
         c = e.mean(0)
-        out[str(t)] = {"centroid": c.tolist(), "spread": float(np.sqrt(((e - c) ** 2).sum(1).mean())),
-                       "count": int(len(e))}
+        out[str(t)] = LatentCluster(c.tolist(), float(np.sqrt(((e - c) ** 2).sum(1).mean())), int(len(e)))
     return out

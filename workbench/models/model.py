@@ -5,16 +5,19 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from ..errors import WorkbenchError
+from ..files import atomic_output, check_out
+from ..records import RecordError, from_json, to_json
+from .meta import ModelMeta
 from .networks import Architecture, ProprioEncoder, Utility, VisualEncoder
 from .preferences import Preferences, parse
 
@@ -27,31 +30,33 @@ _NETS = ("f_vis", "f_pro", "u_vis", "u_pro")
 class PaternModel:
     """Embeds patches and proprioceptive features, gives both utilities and the planning cost exp(-u_vis)."""
 
-    def __init__(self, arch: Architecture, n_features: int, meta: dict[str, Any]):
+    def __init__(self, arch: Architecture, n_features: int, meta: ModelMeta, *, mean: np.ndarray | None = None,
+                 std: np.ndarray | None = None):
         self.arch, self.n_features, self.meta = arch, n_features, meta
         self.f_vis, self.f_pro = VisualEncoder(arch), ProprioEncoder(n_features, arch)
         self.u_vis, self.u_pro = Utility(arch), Utility(arch)
-        norm = meta.get("normalization") or {}
-        self.mean = np.asarray(norm.get("mean", np.zeros(n_features)), np.float32)
-        self.std = np.asarray(norm.get("std", np.ones(n_features)), np.float32)
+        # The feature normalisation is part of the model: f_pro sees normalised features.
+        self.mean = np.asarray(np.zeros(n_features) if mean is None else mean, np.float32)
+        self.std = np.asarray(np.ones(n_features) if std is None else std, np.float32)
+        self.file_version = VERSION  # the format version it was read from (saving writes the current one)
         self.eval()
 
     # -- the networks as one module set
     def modules(self) -> dict[str, torch.nn.Module]:
         return {name: getattr(self, name) for name in _NETS}
 
-    def eval(self) -> "PaternModel":
+    def eval(self) -> PaternModel:
         for m in self.modules().values():
             m.eval()
         return self
 
     @property
     def preferences(self) -> Preferences:
-        return parse(self.meta["preferences"])
+        return parse(self.meta.preferences)
 
     @property
     def feature_names(self) -> list[str]:
-        return list(self.meta["feature_names"])
+        return list(self.meta.feature_names)
 
     # -- inference on numpy arrays
     def normalize(self, features: np.ndarray) -> np.ndarray:
@@ -93,44 +98,17 @@ class PaternModel:
     def save(self, path: str | Path, force: bool = False) -> Path:
         """Write `path/` atomically: a temporary folder renamed into place once complete."""
         path = Path(path)
-        if path.exists() and not force:
-            raise WorkbenchError("already exists (use --force to overwrite)", path)
-        if path.exists() and not (path / META_FILE).is_file():
-            raise WorkbenchError("exists and is not a workbench model; refusing to overwrite it", path)
-        tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir(parents=True)
-        try:
+        check_out(path, force, replaceable=lambda p: (p / META_FILE).is_file(), what="model")
+        with atomic_output(path, folder=True) as tmp:
             tensors = {f"{name}.{k}": v.detach().contiguous() for name, m in self.modules().items()
                        for k, v in m.state_dict().items()}
             save_file(tensors, str(tmp / WEIGHTS_FILE), metadata={"format": "pt", "workbench": FORMAT})
             os.chmod(tmp / WEIGHTS_FILE, 0o644)  # safetensors writes 0600; the model is meant to be shared
-            meta = dict(self.meta, format=FORMAT, version=VERSION, architecture=asdict(self.arch),
+            meta = dict(to_json(self.meta), format=FORMAT, version=VERSION, architecture=asdict(self.arch),
                         n_features=self.n_features,
                         normalization={"mean": self.mean.tolist(), "std": self.std.tolist()})
-            (tmp / META_FILE).write_text(json.dumps(_finite(meta), indent=1, sort_keys=True, allow_nan=False) + "\n")
-            if path.exists():
-                old = path.with_name(f".{path.name}.old-{os.getpid()}")
-                os.rename(path, old)
-                os.rename(tmp, path)
-                shutil.rmtree(old)
-            else:
-                os.rename(tmp, path)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
+            (tmp / META_FILE).write_text(json.dumps(to_json(meta), indent=1, sort_keys=True, allow_nan=False) + "\n")
         return path
-
-
-def _finite(x: Any) -> Any:
-    """JSON has no NaN: an undefined metric (e.g. no validation pairs) is written as null."""
-    if isinstance(x, float):
-        return x if np.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_finite(v) for v in x]
-    return x
 
 
 def load(path: str | Path) -> PaternModel:
@@ -140,24 +118,43 @@ def load(path: str | Path) -> PaternModel:
     if not meta_path.is_file():
         raise WorkbenchError(f"not a workbench model (no {META_FILE})", path)
     try:
-        meta = json.loads(meta_path.read_text())
+        raw = json.loads(meta_path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise WorkbenchError(f"corrupt {META_FILE}: {e}", path) from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+    if not isinstance(raw, dict) or raw.get("format") != FORMAT:
         raise WorkbenchError(f"{META_FILE} is not a {FORMAT} description", path)
-    if int(meta.get("version", 0)) > VERSION:
-        raise WorkbenchError(f"model format version {meta['version']} is newer than this workbench reads ({VERSION})",
-                             path)
     try:
+        version = int(raw.pop("version", 0))
+    except (TypeError, ValueError):
+        raise WorkbenchError(f"{META_FILE} has no format version number", path) from None
+    if version > VERSION:
+        raise WorkbenchError(f"model format version {version} is newer than this workbench reads ({VERSION})", path)
+    raw.pop("format")
+    try:
+        n_features = raw.pop("n_features")
         # Models written before vis_pool/vis_padding existed had padded convolutions on the full-size patch.
-        arch_meta = {"vis_pool": 1, "vis_padding": 2, **meta["architecture"]}
-        arch = Architecture(**{k: tuple(v) if isinstance(v, list) else v for k, v in arch_meta.items()})
-        model = PaternModel(arch, int(meta["n_features"]), meta)
+        arch_meta = {"vis_pool": 1, "vis_padding": 2, **raw.pop("architecture")}
+        arch_args: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in arch_meta.items()}
+        arch = Architecture(**arch_args)
+        norm = raw.pop("normalization", None) or {}
+        meta = from_json(ModelMeta, raw, META_FILE)
+    except KeyError as e:
+        raise WorkbenchError(f"{META_FILE} has no {e.args[0]!r}", path) from None
+    except (RecordError, TypeError) as e:
+        raise WorkbenchError(f"{META_FILE} does not describe a model: {e}", path) from None
+    mean, std = (np.asarray(norm[k], np.float32) if k in norm else None for k in ("mean", "std"))
+    if not isinstance(n_features, int) or len(meta.feature_names) != n_features or any(
+            v is not None and v.shape != (n_features,) for v in (mean, std)):
+        raise WorkbenchError(f"{META_FILE}: feature_names and normalization must have n_features = {n_features} "
+                             "entries", path)
+    model = PaternModel(arch, n_features, meta, mean=mean, std=std)
+    model.file_version = version
+    try:
         tensors = load_file(str(path / WEIGHTS_FILE))
         for name, module in model.modules().items():
             prefix = f"{name}."
             module.load_state_dict({k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)})
-    except Exception as e:  # noqa: BLE001 - safetensors raises its own error type for damaged files
-        raise WorkbenchError(f"cannot load model ({WEIGHTS_FILE} or {META_FILE} damaged): "
+    except (OSError, SafetensorError, RuntimeError, ValueError) as e:  # missing, damaged or mismatched tensors
+        raise WorkbenchError(f"cannot load model ({WEIGHTS_FILE} damaged or not this model's): "
                              f"{(str(e).splitlines() or [type(e).__name__])[0]}", path) from None
     return model.eval()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import typing
 from dataclasses import dataclass
 
 import torch
@@ -38,7 +39,12 @@ class VisualEncoder(nn.Module):
                                     nn.Conv2d(c1, c2, 5, stride=2, padding=pad),
                                     nn.Conv2d(c2, c3, 5, stride=2, padding=pad)])
         self.head = nn.Linear(c3, arch.embed_dim)
-        self.pool, self.normalize = arch.vis_pool, arch.normalize_vis
+        self.pool: int = arch.vis_pool
+        self.normalize: bool = arch.normalize_vis
+
+    def layers(self) -> list[nn.Conv2d]:
+        """The convolutions, in order."""
+        return [typing.cast(nn.Conv2d, c) for c in self.convs]
 
     def features(self, x: torch.Tensor, last_stride: int = 2) -> torch.Tensor:
         """The conv trunk on an image batch (NCHW); `last_stride` > 2 samples the last layer more sparsely."""
@@ -47,7 +53,7 @@ class VisualEncoder(nn.Module):
         x = x - 0.5
         if self.pool > 1:
             x = F.avg_pool2d(x, self.pool)
-        for i, conv in enumerate(self.convs):
+        for i, conv in enumerate(self.layers()):
             stride = last_stride if i == len(self.convs) - 1 else conv.stride
             x = F.relu(F.conv2d(x, conv.weight, conv.bias, stride=stride, padding=conv.padding))
         return x

@@ -22,7 +22,7 @@ class Preferences:
     def terrains(self) -> list[str]:
         return [t for group in self.order for t in group]
 
-    def restricted(self, terrains) -> "Preferences":
+    def restricted(self, terrains) -> Preferences:
         """The ranking of only these terrains (groups left empty are dropped)."""
         keep = set(terrains)
         return Preferences(tuple(g for g in (tuple(t for t in grp if t in keep) for grp in self.order) if g))

@@ -3,23 +3,23 @@ the inertial vibration energy felt on each patch; no operator preferences. Packa
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-from typing import Callable
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 import torch
 from scipy.stats import spearmanr
 from torch import nn
 
-from .. import __version__
 from ..datasets import load
 from ..errors import WorkbenchError
-from ..hashing import sha256
 from . import metrics as M
+from .data import provenance, training_data
+from .meta import ModelMeta, TrainingRecord
 from .model import PaternModel
 from .networks import Architecture
-from .preferences import parse
-from .training import TrainConfig, TrainingData, _batches, _fit, _images, _pick_view, split
+from .preferences import Preferences, parse
+from .training import TrainConfig, TrainingData, _batches, _fit, _images, _pick_view, split, versions
 
 
 @dataclass(frozen=True)
@@ -64,11 +64,13 @@ def ride_comfort_cost(features: np.ndarray, feature_names: list[str], cfg: RcaCo
     return np.clip(energy / scale["energy_q"], 1e-3, 1.0).astype(np.float32), scale
 
 
-def train_rca(data: TrainingData, feature_names: list[str], cfg: RcaConfig, provenance: dict,
-              log: Callable[[str], None] | None = None, arch: Architecture | None = None) -> PaternModel:
+def train_rca(data: TrainingData, meta: ModelMeta, cfg: RcaConfig, *, log: Callable[[str], None] | None = None,
+              arch: Architecture | None = None) -> PaternModel:
     """f_vis and u_vis regressed jointly onto u = -log(ride-comfort cost), so that the model's planning cost
     exp(-u_vis(f_vis(patch))) is the comfort cost. f_pro and u_pro keep their seeded initial weights.
-    `data.labels` ("" where unlabeled) only split the data and name the per-terrain report."""
+    `data.labels` ("" where unlabeled) only split the data and name the per-terrain report; `meta` carries the
+    provenance and the feature names."""
+    feature_names = meta.feature_names
     tcfg = cfg.train_config()
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
@@ -80,14 +82,10 @@ def train_rca(data: TrainingData, feature_names: list[str], cfg: RcaConfig, prov
     _, scale = ride_comfort_cost(data.features[tr], feature_names, cfg)
     cost, _ = ride_comfort_cost(data.features, feature_names, cfg, scale)
     target = torch.from_numpy(-np.log(cost))
-    terrains = sorted({str(t) for t in data.labels if t})
     # f_pro is unused by RCA, but its normalisation is kept so that the model behaves as any other.
     mean, std = data.features[tr].mean(0), data.features[tr].std(0)
-    model = PaternModel(arch or Architecture(), data.features.shape[1], {
-        "method": "rca", "stage": "rca", "feature_names": list(feature_names),
-        # RCA has no ranking: the known terrains form one group of equal preference.
-        "preferences": parse([terrains]).to_json() if terrains else [],
-        "normalization": {"mean": mean.tolist(), "std": np.where(std > 1e-8, std, 1.0).tolist()}})
+    model = PaternModel(arch or Architecture(), data.features.shape[1], meta,
+                        mean=mean, std=np.where(std > 1e-8, std, 1.0))
     net = nn.Sequential(model.f_vis, model.u_vis)  # one module: _fit's optimiser and early stopping see both
 
     def step(batch: np.ndarray) -> torch.Tensor:
@@ -102,14 +100,13 @@ def train_rca(data: TrainingData, feature_names: list[str], cfg: RcaConfig, prov
     phi_pro = model.embed_features(data.features)
     u_va = model.utility_vis(phi_vis[va])
     labeled = tr[data.labels[tr] != ""]
-    model.meta.update(
-        metrics=_metrics(np.exp(-u_va), cost[va], data.labels[va], float(np.mean((u_va - target.numpy()[va]) ** 2))),
+    mse = float(np.mean((u_va - target.numpy()[va]) ** 2))
+    model.meta = replace(
+        meta, metrics=_metrics(np.exp(-u_va), cost[va], data.labels[va], mse),
         clusters={"vis": M.clusters(phi_vis[labeled], data.labels[labeled]),
                   "pro": M.clusters(phi_pro[labeled], data.labels[labeled])},
-        rca={"features": list(cfg.features), "scale": scale})
-    model.meta.update(provenance, training={"config": asdict(cfg), "history": {"f_vis+u_vis": fit},
-                                            "n_train": int(len(tr)), "n_val": int(len(va))},
-                      versions={"workbench": __version__, "torch": torch.__version__, "numpy": np.__version__})
+        rca={"features": list(cfg.features), "scale": scale},
+        training=TrainingRecord(asdict(cfg), {"f_vis+u_vis": fit}, int(len(tr)), int(len(va))), versions=versions())
     return model
 
 
@@ -134,13 +131,9 @@ def train_rca_from_datasets(paths: list[str], cfg: RcaConfig, log: Callable[[str
     if len(ds) == 0:
         raise WorkbenchError("no samples to learn from", ", ".join(map(str, paths)))
     labels = np.array(["" if t is None else t for t in ds.labels], dtype=object).astype(str)
-    data = TrainingData(np.asarray(ds.patches), ds.views, ds.features, labels,
-                        ds.samples["source"].to_numpy(), ds.samples["time_s"].to_numpy())
-    provenance = {
-        "datasets": [{"path": str(p), "sha256": sha256(p), "n_samples": int(load(p).info.n_samples)} for p in paths],
-        "feature_groups": dict(ds.info.features.groups),
-        "patch": ds.info.patch.to_dict(),
-        "ingest_config": ds.info.config,
-        "n_unlabeled": int((labels == "").sum()),
-    }
-    return train_rca(data, list(ds.feature_names), cfg, provenance, log=log)
+    data = training_data(ds, np.arange(len(ds)), labels)
+    terrains = sorted({str(t) for t in labels if t})
+    # RCA has no ranking: the known terrains form one group of equal preference.
+    meta = replace(provenance(paths, ds, parse([terrains]) if terrains else Preferences(()), "rca"), method="rca",
+                   n_unlabeled=int((labels == "").sum()))
+    return train_rca(data, meta, cfg, log=log)

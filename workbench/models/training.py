@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import Callable
 
 import numpy as np
 import torch
@@ -14,9 +14,10 @@ from torch import nn
 
 from .. import __version__
 from . import metrics as M
+from .meta import Metrics, ModelMeta, TrainingRecord
 from .model import PaternModel
 from .networks import Architecture
-from .preferences import Preferences
+from .preferences import parse
 
 
 @dataclass(frozen=True)
@@ -41,10 +42,16 @@ class TrainConfig:
     feature_noise: float = 0.3  # augmentation of f_pro's inputs, in standard deviations of each feature
 
 
-def config_of(meta: dict) -> TrainConfig:
+def config_of(meta: ModelMeta) -> TrainConfig:
     """The TrainConfig a model was trained with (its model.json), for training its variants the same way."""
     known = {f.name for f in dataclasses.fields(TrainConfig)}
-    return TrainConfig(**{k: v for k, v in meta["training"]["config"].items() if k in known})
+    recorded = meta.training.config if meta.training is not None else {}
+    return TrainConfig(**{k: v for k, v in recorded.items() if k in known})
+
+
+def versions() -> dict[str, str]:
+    """The versions a model records of what made it."""
+    return {"workbench": __version__, "torch": torch.__version__, "numpy": np.__version__}
 
 
 @dataclass
@@ -60,7 +67,8 @@ class TrainingData:
 def split(data: TrainingData, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
     """Train / validation indices: the last `val_fraction` of every contiguous same-terrain stretch of each
     source is validation, and train samples within `guard_s` before it are left out."""
-    train, val = [], []
+    train: list[int] = []
+    val: list[int] = []
     for s in np.unique(data.source):
         idx = np.flatnonzero(data.source == s)
         idx = idx[np.argsort(data.time_s[idx], kind="stable")]
@@ -167,11 +175,16 @@ def train_proprio(model: PaternModel, data: TrainingData, x: np.ndarray, tr: np.
         # Another day on the same terrain shifts every feature a little (speed, wear, weather): train for it.
         if cfg.feature_noise <= 0:
             return x
-        shift = cfg.feature_noise * torch.randn(x.shape[0], 1, generator=gen) * torch.randn(1, x.shape[1], generator=gen)
+        per_sample = torch.randn(x.shape[0], 1, generator=gen)
+        shift = cfg.feature_noise * per_sample * torch.randn(1, x.shape[1], generator=gen)
         return x + shift + cfg.feature_noise * torch.randn(x.shape, generator=gen)
 
-    step = lambda b: loss(*(model.f_pro(jitter(xt[torch.from_numpy(c)])) for c in b.T))  # noqa: E731
-    val = lambda: float(loss(*(model.f_pro(xt[t]) for t in va_trip)))  # noqa: E731
+    def step(b: np.ndarray) -> torch.Tensor:
+        return loss(*(model.f_pro(jitter(xt[torch.from_numpy(c)])) for c in b.T))
+
+    def val() -> float:
+        return float(loss(*(model.f_pro(xt[t]) for t in va_trip)))
+
     return _fit(model.f_pro, step, val, lambda e: _batches(np.stack(_triplets(data.labels, tr, rng), 1),
                 cfg.batch_pro, rng), cfg.lr_pro, cfg, "f_pro", log)
 
@@ -198,8 +211,12 @@ def train_utility_vis(model: PaternModel, phi_tr: np.ndarray, r_tr: np.ndarray, 
         equal = diff**2
         return torch.where(sign != 0, ranked, equal).mean()
 
-    step = lambda b: pair_loss(zt, rt, torch.from_numpy(b))  # noqa: E731
-    val = lambda: float(pair_loss(zv, rv, va_pairs))  # noqa: E731
+    def step(b: np.ndarray) -> torch.Tensor:
+        return pair_loss(zt, rt, torch.from_numpy(b))
+
+    def val() -> float:
+        return float(pair_loss(zv, rv, va_pairs))
+
     n_pairs = 8 * len(r_tr)
     return _fit(model.u_vis, step, val, lambda e: _batches(_rank_pairs(r_tr, n_pairs, rng), cfg.batch_utility * 8, rng),
                 cfg.lr_utility, cfg, "u_vis", log, cfg.utility_epochs)
@@ -209,17 +226,21 @@ def train_utility_pro(model: PaternModel, phi_pro: np.ndarray, target: np.ndarra
                       cfg: TrainConfig, rng: np.random.Generator, log=None) -> dict:
     """u_pro ← MSE to sg(u_vis) on paired samples: the target is computed once, without gradients."""
     z, y = torch.from_numpy(phi_pro), torch.from_numpy(target.astype(np.float32))
-    step = lambda b: ((model.u_pro(z[torch.from_numpy(b)]) - y[torch.from_numpy(b)]) ** 2).mean()  # noqa: E731
-    val = lambda: float(((model.u_pro(z[torch.from_numpy(va)]) - y[torch.from_numpy(va)]) ** 2).mean())  # noqa: E731
+    def step(b: np.ndarray) -> torch.Tensor:
+        return ((model.u_pro(z[torch.from_numpy(b)]) - y[torch.from_numpy(b)]) ** 2).mean()
+
+    def val() -> float:
+        return float(((model.u_pro(z[torch.from_numpy(va)]) - y[torch.from_numpy(va)]) ** 2).mean())
+
     return _fit(model.u_pro, step, val, lambda e: _batches(tr, cfg.batch_utility, rng), cfg.lr_utility, cfg,
                 "u_pro", log, cfg.utility_epochs)
 
 
-def train(data: TrainingData, prefs: Preferences, feature_names: list[str], cfg: TrainConfig,
-          provenance: dict, log: Callable[[str], None] | None = None, arch: Architecture | None = None,
-          base: PaternModel | None = None) -> PaternModel:
-    """PATERN⁻ from labeled data and the operator's ranking. With `base` (adaptation, PATERN⁺): f_pro and the
-    feature normalisation of `base` are kept, and f_vis, u_vis and u_pro are trained anew on `data`."""
+def train(data: TrainingData, meta: ModelMeta, cfg: TrainConfig, *, log: Callable[[str], None] | None = None,
+          arch: Architecture | None = None, base: PaternModel | None = None) -> PaternModel:
+    """PATERN⁻ from labeled data and the operator's ranking (`meta.preferences`; `meta` also carries the
+    provenance). With `base` (adaptation, PATERN⁺): f_pro and the feature normalisation of `base` are kept, and
+    f_vis, u_vis and u_pro are trained anew on `data`."""
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     torch.use_deterministic_algorithms(True)
@@ -232,18 +253,16 @@ def train(data: TrainingData, prefs: Preferences, feature_names: list[str], cfg:
         std = np.where(std > 1e-8, std, 1.0)  # a constant feature carries no information; keep it finite
     else:
         arch, mean, std = base.arch, base.mean, base.std
-    model = PaternModel(arch, data.features.shape[1], {
-        "preferences": prefs.to_json(), "feature_names": list(feature_names),
-        "normalization": {"mean": np.asarray(mean).tolist(), "std": np.asarray(std).tolist()}})
+    model = PaternModel(arch, data.features.shape[1], meta, mean=mean, std=std)
     x = model.normalize(data.features)
-    rank = prefs.rank
+    rank = parse(meta.preferences).rank
     ranks = np.array([rank[t] for t in data.labels])
     history = {"f_vis": train_visual(model, data, tr, va, cfg, rng, log)}
     if base is None:
         history["f_pro"] = train_proprio(model, data, x, tr, va, cfg, rng, log)
     else:
         model.f_pro.load_state_dict(base.f_pro.state_dict())
-        history["f_pro"] = base.meta.get("training", {}).get("history", {}).get("f_pro", {})
+        history["f_pro"] = base.meta.training.history.get("f_pro", {}) if base.meta.training else {}
     # f_vis is final here: embed every view once; u_vis trains on the training views, and its mean over a
     # sample's views is the target of u_pro.
     phi_views, _ = model.embed_views(data.patches, data.views)
@@ -256,16 +275,17 @@ def train(data: TrainingData, prefs: Preferences, feature_names: list[str], cfg:
     u_target = (u * data.views).sum(1) / np.maximum(data.views.sum(1), 1)
     phi_pro = model.embed_features(data.features)
     history["u_pro"] = train_utility_pro(model, phi_pro, u_target, tr, va, cfg, rng, log)
-    model.meta.update(evaluate(model, data, tr, va, ranks, cfg, phi_all, phi_pro, u_target))
-    model.meta.update(provenance, training={"config": asdict(cfg), "history": history, "n_train": int(len(tr)),
-                                            "n_val": int(len(va))},
-                      versions={"workbench": __version__, "torch": torch.__version__, "numpy": np.__version__})
+    metrics = evaluate(model, data, tr, va, ranks, cfg, phi_all, phi_pro, u_target)
+    model.meta = dataclasses.replace(
+        meta, metrics=metrics, clusters={"pro": M.clusters(phi_pro[tr], data.labels[tr]),
+                                         "vis": M.clusters(phi_all[tr], data.labels[tr])},
+        training=TrainingRecord(asdict(cfg), history, int(len(tr)), int(len(va))), versions=versions())
     return model
 
 
 def evaluate(model: PaternModel, data: TrainingData, tr: np.ndarray, va: np.ndarray, ranks: np.ndarray,
-             cfg: TrainConfig, phi_vis: np.ndarray, phi_pro: np.ndarray, u_vis: np.ndarray) -> dict:
-    """Validation metrics and the known terrain clusters in both latent spaces."""
+             cfg: TrainConfig, phi_vis: np.ndarray, phi_pro: np.ndarray, u_vis: np.ndarray) -> Metrics:
+    """Validation metrics of both encoders and both utilities."""
     rng = np.random.default_rng(cfg.seed + 4)
     labels = data.labels
     trip = _triplets(labels, va, rng)
@@ -281,5 +301,4 @@ def evaluate(model: PaternModel, data: TrainingData, tr: np.ndarray, va: np.ndar
         "u_agreement_mse": mse, "u_agreement_corr": corr,
         "n_val": int(len(va)),
     }
-    return {"metrics": metrics, "clusters": {"pro": M.clusters(phi_pro[tr], labels[tr]),
-                                             "vis": M.clusters(phi_vis[tr], labels[tr])}}
+    return metrics

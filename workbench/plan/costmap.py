@@ -74,7 +74,7 @@ def _fully_convolutional(model: PaternModel, cfg: CostMapConfig) -> int | None:
     if cfg.stride_px % step:
         return None
     side = cfg.tile_px // f.pool
-    for conv in f.convs:  # valid 5x5 convolutions of stride 2: the tile must shrink to one feature
+    for conv in f.layers():  # valid 5x5 convolutions of stride 2: the tile must shrink to one feature
         side = (side - conv.kernel_size[0]) // conv.stride[0] + 1
     return cfg.stride_px // step if side == 1 else None
 
@@ -103,7 +103,8 @@ def _assemble(model: PaternModel, phi: np.ndarray, frac: np.ndarray, proj: BevPr
     _, left = proj.ground(np.zeros_like(cols), cols + half)
     return CostMap(cost=np.where(valid, np.exp(-u), cfg.unknown_cost).astype(np.float32),
                    utility=np.where(valid, u, np.nan).astype(np.float32), phi=phi.astype(np.float32), valid=valid,
-                   coverage=frac.astype(np.float32), forward=forward, left=left, stride_m=cfg.stride_px / proj.cfg.px_per_m)
+                   coverage=frac.astype(np.float32), forward=forward, left=left,
+                   stride_m=cfg.stride_px / proj.cfg.px_per_m)
 
 
 def cost_map(model: PaternModel, bev: np.ndarray, proj: BevProjector, cfg: CostMapConfig = CostMapConfig(),

@@ -8,8 +8,8 @@ length term, walking on along the cheapest path beats standing still by length_w
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -49,7 +49,10 @@ class Plan:
 
     @property
     def command(self) -> tuple[float, float]:
-        return (0.0, 0.0) if self.best < 0 else tuple(float(c) for c in self.commands[self.best])
+        if self.best < 0:
+            return 0.0, 0.0
+        v, w = self.commands[self.best]
+        return float(v), float(w)
 
 
 def window(v: float, w: float, dt: float, cfg: PlannerConfig) -> np.ndarray:

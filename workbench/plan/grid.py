@@ -24,7 +24,7 @@ class CostGrid:
     whole: float = 0.98  # coverage from which a tile counts as whole (training patches: <= 2 % unseen)
 
     @classmethod
-    def empty(cls, bounds: tuple[float, float, float, float], res: float, unknown_cost: float) -> "CostGrid":
+    def empty(cls, bounds: tuple[float, float, float, float], res: float, unknown_cost: float) -> CostGrid:
         xmin, ymin, xmax, ymax = bounds
         w, h = int(np.ceil((xmax - xmin) / res)) + 1, int(np.ceil((ymax - ymin) / res)) + 1
         return cls((xmin, ymin), res, np.full((h, w), unknown_cost, np.float32), np.zeros((h, w), bool),

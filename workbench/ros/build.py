@@ -6,7 +6,8 @@ fields a version lacks are dropped and fields left out get their zero value (e.g
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from rosbags.typesys.store import Typestore
@@ -60,13 +61,13 @@ def _converter(store: Typestore, kind: int, detail: Any) -> Callable[[Any], Any]
             return lambda v: bool(v)
         return lambda v: 0 if v is None else int(v)
     if kind == _NAME:
-        return lambda v, _b=_builder(store, detail): _b(v)
+        return _builder(store, detail)  # a nested message: its own builder, compiled once
     (sub_kind, sub_detail), length = detail
     if sub_kind == _BASE and sub_detail[0] != "string":
         dtype = _NUMPY[sub_detail[0]]
 
         def numeric(v: Any) -> np.ndarray:
-            arr = np.asarray([] if v is None else v, dtype=dtype).ravel()
+            arr: np.ndarray = np.asarray([] if v is None else v, dtype=dtype).ravel()
             if kind == _ARRAY:
                 if arr.size == 0:
                     return np.zeros(length, dtype)

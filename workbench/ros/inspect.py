@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from .reader import open_recording
+from .reader import TopicInfo, open_recording
 
 CELL = 100  # longest metadata value shown in the table; the dict keeps it whole
 
@@ -16,7 +16,7 @@ def iso_utc(ns: int | None) -> str | None:
     if ns is None:
         return None
     sec, nsec = divmod(ns, 1_000_000_000)
-    return datetime.fromtimestamp(sec, tz=timezone.utc).strftime("%Y-%m-%dT%H:%M:%S") + f".{nsec:09d}Z"
+    return datetime.fromtimestamp(sec, tz=UTC).strftime("%Y-%m-%dT%H:%M:%S") + f".{nsec:09d}Z"
 
 
 def _size(path: Path) -> int:
@@ -25,25 +25,28 @@ def _size(path: Path) -> int:
     return path.stat().st_size
 
 
+def rate_hz(t: TopicInfo) -> float | None:
+    """Mean rate over the topic's own span; undefined for fewer than two messages or a zero span."""
+    if t.count < 2 or t.first_ns is None or t.last_ns is None or t.last_ns <= t.first_ns:
+        return None
+    return (t.count - 1) / ((t.last_ns - t.first_ns) / 1e9)
+
+
+def _topic_dict(t: TopicInfo) -> dict[str, Any]:
+    return {"name": t.name, "msgtype": t.msgtype, "count": t.count, "rate_hz": rate_hz(t), "first_ns": t.first_ns,
+            "last_ns": t.last_ns}
+
+
 def inspect_recording(path: str | Path) -> dict[str, Any]:
     """What is in a recording: format, time span, topics with counts and mean rates, metadata, attachments."""
     with open_recording(path) as rec:
-        topics = []
-        for t in rec.topics:
-            span = (t.last_ns - t.first_ns) if t.count >= 2 and t.first_ns is not None else 0
-            topics.append({
-                "name": t.name, "msgtype": t.msgtype, "count": t.count,
-                # mean rate over the topic's own span; undefined for fewer than two messages or a zero span
-                "rate_hz": (t.count - 1) / (span / 1e9) if span > 0 else None,
-                "first_ns": t.first_ns, "last_ns": t.last_ns,
-            })
-        duration = (rec.end_ns - rec.start_ns) / 1e9 if rec.start_ns is not None else None
+        start, end = rec.start_ns, rec.end_ns
+        duration = (end - start) / 1e9 if start is not None and end is not None else None
         return {
             "path": str(rec.path), "format": rec.format, "profile": rec.profile, "storage": rec.storage,
             "size_bytes": _size(rec.path), "duration_s": duration,
-            "start_ns": rec.start_ns, "end_ns": rec.end_ns,
-            "start_iso": iso_utc(rec.start_ns), "end_iso": iso_utc(rec.end_ns),
-            "n_messages": sum(t.count for t in rec.topics), "topics": topics,
+            "start_ns": start, "end_ns": end, "start_iso": iso_utc(start), "end_iso": iso_utc(end),
+            "n_messages": sum(t.count for t in rec.topics), "topics": [_topic_dict(t) for t in rec.topics],
             "metadata": {name: dict(values) for name, values in rec.metadata.items()},
             "attachments": [{"name": name, "size": len(data)} for name, data in rec.attachments.items()],
             "warnings": list(rec.warnings),

@@ -8,9 +8,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mcap.writer import CompressionType, Writer as McapWriter
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 from rosbags.rosbag1 import Writer as Bag1Writer
 
+from ..files import install, partial_path, remove
 from .build import build
 from .typestore import typestore
 
@@ -49,8 +51,10 @@ class RecordingWriter:
         self.ros_version = 2 if fmt == "mcap" else 1
         self.store = typestore(self.ros_version)
         self._latched = latched
-        self._tmp = self.path.with_name(f".{self.path.name}.partial")
-        self._tmp.unlink(missing_ok=True)
+        self._tmp = partial_path(self.path)  # the recording is built here and installed at `path` by close()
+        self._side_tmp = partial_path(sidecar_path(self.path))  # and a bag's sidecar here
+        for tmp in (self._tmp, self._side_tmp):
+            remove(tmp)
         self._channels: dict[str, tuple[Any, str]] = {}
         self._metadata: dict[str, dict[str, str]] = {}
         self._attachments: list[Attachment] = []
@@ -99,19 +103,22 @@ class RecordingWriter:
         return self._mcap.register_channel(topic, "ros1", schema, metadata=meta)
 
     def close(self) -> Path:
-        if self.fmt == "bag":
-            self._bag.close()
-            side_tmp = self._tmp.with_name(self._tmp.name + SIDECAR_SUFFIX)
-            side_tmp.write_text(json.dumps(self._sidecar(), indent=1, sort_keys=True))
-            os.replace(side_tmp, sidecar_path(self.path))
-        else:
-            for name, data in self._metadata.items():
-                self._mcap.add_metadata(name, data)
-            for att in self._attachments:
-                self._mcap.add_attachment(0, 0, att.name, att.media_type, att.data)
-            self._mcap.finish()
-            self._stream.close()
-        os.replace(self._tmp, self.path)
+        """Finish the file and install it at `path` (a bag's sidecar first); a failure removes the partial files."""
+        try:
+            if self.fmt == "bag":
+                self._bag.close()
+                self._side_tmp.write_text(json.dumps(self._sidecar(), indent=1, sort_keys=True))
+                install(self._side_tmp, sidecar_path(self.path))
+            else:
+                for name, data in self._metadata.items():
+                    self._mcap.add_metadata(name, data)
+                for att in self._attachments:
+                    self._mcap.add_attachment(0, 0, att.name, att.media_type, att.data)
+                self._mcap.finish()
+                self._stream.close()
+            install(self._tmp, self.path)
+        finally:
+            self._remove_partials()
         return self.path
 
     def _sidecar(self) -> dict[str, Any]:
@@ -126,15 +133,20 @@ class RecordingWriter:
         }
 
     def abort(self) -> None:
+        """Give up: close what is open and remove the partial files, leaving nothing at `path`."""
         try:
             if self.fmt == "bag":
                 self._bag.close()
             else:
                 self._stream.close()
         finally:
-            self._tmp.unlink(missing_ok=True)
+            self._remove_partials()
 
-    def __enter__(self) -> "RecordingWriter":
+    def _remove_partials(self) -> None:
+        for tmp in (self._tmp, self._side_tmp):
+            remove(tmp)
+
+    def __enter__(self) -> RecordingWriter:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:

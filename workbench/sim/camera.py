@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..errors import WorkbenchError
 from ..geometry import LINK_TO_OPTICAL, PinholeCamera, ground_to_image, pixel_rays_ground, planar_pose, rot_y, transform
 from .noise import smooth_noise
 from .world import World
@@ -31,15 +32,16 @@ class CameraRig:
     jpeg_quality: int = 70  # JPEG quality of the published frames, 1-100
 
     def validate(self) -> None:
-        """ValueError for a rig that cannot see the ground ahead."""
+        """A WorkbenchError naming the setting, for a rig that cannot see the ground ahead."""
         if not (16 <= self.width <= 8192 and 16 <= self.height <= 8192):
-            raise ValueError(f"rig width and height must be 16-8192 px, not {self.width}x{self.height}")
+            raise WorkbenchError(f"rig.width and rig.height must be 16-8192 px, not {self.width}x{self.height}")
         if not 10 <= self.hfov_deg <= 170:
-            raise ValueError(f"rig hfov_deg must be 10-170, not {self.hfov_deg:g}")
+            raise WorkbenchError(f"rig.hfov_deg must be 10-170, not {self.hfov_deg:g}")
         if not 0.1 <= self.mount_height <= 5 or not -90 < self.pitch_deg < 90:
-            raise ValueError("rig mount_height must be 0.1-5 m and pitch_deg between -90 and 90 (positive: down)")
+            raise WorkbenchError("rig.mount_height must be 0.1-5 m and rig.pitch_deg between -90 and 90 "
+                                 "(positive: down)")
         if not 1 <= self.jpeg_quality <= 100 or not self.max_range > 1:
-            raise ValueError("rig jpeg_quality must be 1-100 and max_range over 1 m")
+            raise WorkbenchError("rig.jpeg_quality must be 1-100 and rig.max_range over 1 m")
 
     def camera(self) -> PinholeCamera:
         return PinholeCamera.from_fov(self.width, self.height, self.hfov_deg)
@@ -75,7 +77,7 @@ def lighting(name: str) -> Lighting:
     try:
         return LIGHTING[name]
     except KeyError:
-        raise ValueError(f"unknown lighting {name!r}; choose one of {', '.join(LIGHTINGS)}") from None
+        raise WorkbenchError(f"unknown lighting {name!r}; choose one of {', '.join(LIGHTINGS)}") from None
 
 
 class Renderer:
@@ -126,14 +128,15 @@ class Renderer:
         t_world_cam = planar_pose(x, y, yaw, self.body_height) @ self.t_body_cam
         img_to_world = np.linalg.inv(ground_to_image(self.camera, t_world_cam))
         h, w = self.camera.height, self.camera.width
-        out = np.zeros((h, w, 3), np.uint8)
+        out: np.ndarray = np.zeros((h, w, 3), np.uint8)
         split, top = self.split_row, self.top_row
         for level, (r0, r1) in enumerate(((split, h), (top, split))):
             if r1 <= r0:
                 continue
             m = np.diag([0.5**level, 0.5**level, 1.0]) @ self.world.world_to_texture() @ img_to_world
             m = m @ np.array([[1, 0, 0], [0, 1, r0], [0, 0, 1.0]])
-            out[r0:r1] = cv2.warpPerspective(self.tex[level], m, (w, r1 - r0), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+            out[r0:r1] = cv2.warpPerspective(self.tex[level], m, (w, r1 - r0),
+                                             flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                              borderMode=cv2.BORDER_REPLICATE)
         # Motion blur along the image's vertical axis, which is the direction of travel for a front camera.
         a = float(np.clip(0.18 * speed, 0, 0.3))

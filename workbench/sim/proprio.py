@@ -88,10 +88,10 @@ def simulate_proprio(traj: Trajectory, labels: np.ndarray, table: list[TerrainPh
     touchdown = np.flatnonzero(np.diff(step, prepend=step[0]) > 0)
     spikes = np.zeros(n)
     ring = np.exp(-np.arange(int(0.08 * rate)) * dt / 0.025) * np.sin(2 * np.pi * 22 * np.arange(int(0.08 * rate)) * dt)
-    for i in touchdown:
-        if rng.random() < p["spike_prob"][i]:
-            seg = slice(i, min(n, i + len(ring)))
-            spikes[seg] += p["spike_amp"][i] * (0.5 + rng.random()) * ring[: seg.stop - seg.start]
+    for td in touchdown.tolist():
+        if rng.random() < p["spike_prob"][td]:
+            seg = slice(td, min(n, td + len(ring)))
+            spikes[seg] += p["spike_amp"][td] * (0.5 + rng.random()) * ring[: seg.stop - seg.start]
 
     sway = p["sway_amp"] * np.sin(2 * np.pi * p["sway_hz"] * t + rng.uniform(0, 2 * np.pi)) * (
         1 + 0.3 * smooth_noise(n, rate, 0.2, rng))

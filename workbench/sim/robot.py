@@ -35,7 +35,7 @@ class Trajectory:
     def at(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Interpolated (x, y, yaw) at times `t`."""
         yaw = np.interp(t, self.t, np.unwrap(self.yaw))
-        return np.interp(t, self.t, self.x), np.interp(t, self.t, self.y), yaw
+        return np.asarray(np.interp(t, self.t, self.x)), np.asarray(np.interp(t, self.t, self.y)), np.asarray(yaw)
 
 
 def _speed_profile(n: int, cfg: RobotConfig, rng: np.random.Generator) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..errors import WorkbenchError
 from .terrains import PHYSICS
 from .world import Region
 
@@ -61,4 +62,4 @@ def scenario(name: str) -> Scenario:
     try:
         return SCENARIOS[name]
     except KeyError:
-        raise ValueError(f"unknown scenario {name!r}; `workbench simulate --list` shows them") from None
+        raise WorkbenchError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None

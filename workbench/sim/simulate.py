@@ -4,23 +4,25 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import cv2
 import numpy as np
 
 from .. import __version__
-from ..signal import anti_alias
+from ..errors import WorkbenchError
 from ..geometry import matrix_to_quat, planar_pose
 from ..ros.build import stamp
 from ..ros.topics import FRAMES, SPOT_ROS1, TopicNames
 from ..ros.writer import Attachment, RecordingWriter
+from ..signal import anti_alias
 from . import robot
 from .camera import CameraRig, Renderer, lighting
 from .proprio import JOINT_NAMES, ProprioSignals, simulate_proprio
-from .scenarios import Scenario, scenario as get_scenario
+from .scenarios import Scenario
+from .scenarios import scenario as get_scenario
 from .terrains import physics, varied
 from .world import World, build_world
 
@@ -54,6 +56,16 @@ class SimConfig:
     rates: Rates = field(default_factory=Rates)
     topics: TopicNames = SPOT_ROS1
 
+    def validate(self) -> None:
+        """A WorkbenchError naming the first setting no recording can be made with."""
+        get_scenario(self.scenario)
+        lighting(self.lighting)
+        if self.duration is not None and not 0 < self.duration <= 3600:
+            raise WorkbenchError(f"duration must be between 0 and 3600 s, not {self.duration:g}")
+        if self.seed < 0:
+            raise WorkbenchError(f"seed must be non-negative, not {self.seed}")
+        self.rig.validate()
+
 
 @dataclass
 class Simulation:
@@ -68,15 +80,10 @@ class Simulation:
 
 def plan(config: SimConfig, textured: bool = True) -> Simulation:
     """The trajectory and world of a simulation, without rendering or writing anything."""
+    config.validate()
     sc = get_scenario(config.scenario)
-    lighting(config.lighting)  # validate early
     rng_path, rng_world = _rngs(config.seed)[:2]
     duration = float(config.duration if config.duration is not None else sc.duration)
-    if not 0 < duration <= 3600:
-        raise ValueError(f"duration must be between 0 and 3600 s, not {duration:g}")
-    if config.seed < 0:
-        raise ValueError(f"seed must be non-negative, not {config.seed}")
-    config.rig.validate()
     if sc.route:
         traj = robot.follow(np.array(sc.route), config.robot, rng_path, max_duration=duration)
     else:
@@ -149,7 +156,8 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
     imu = (interp("imu", sig.ang_vel), interp("imu", sig.lin_acc), interp("imu", sig.orientation))
     joints = (interp("joints", sig.joint_pos), interp("joints", sig.joint_vel), interp("joints", sig.joint_effort))
     feet = {name: (nearest if name == "contact" else interp)("feet", getattr(sig, name))
-            for name in ("contact", "foot_pos", "ground_mu", "slip_dist", "slip_vel", "contact_normal", "pen_mean", "pen_std")}
+            for name in ("contact", "foot_pos", "ground_mu", "slip_dist", "slip_vel", "contact_normal", "pen_mean",
+                         "pen_std")}
     odom_twist = (interp("odom", traj.speed[:, None])[:, 0], interp("odom", traj.yaw_rate[:, None])[:, 0])
     cam = renderer.camera
     f = FRAMES
@@ -204,7 +212,8 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
                      "terrain": {"ground_mu_est": feet["ground_mu"][i][k], "frame_name": f.odom,
                                  "foot_slip_distance_rt_frame": dict(zip("xyz", feet["slip_dist"][i].reshape(4, 3)[k])),
                                  "foot_slip_velocity_rt_frame": dict(zip("xyz", feet["slip_vel"][i].reshape(4, 3)[k])),
-                                 "ground_contact_normal_rt_frame": dict(zip("xyz", feet["contact_normal"][i].reshape(4, 3)[k])),
+                                 "ground_contact_normal_rt_frame":
+                                     dict(zip("xyz", feet["contact_normal"][i].reshape(4, 3)[k])),
                                  "visual_surface_ground_penetration_mean": feet["pen_mean"][i][k],
                                  "visual_surface_ground_penetration_std": feet["pen_std"][i][k]}}
                     for k in range(4)]})
@@ -214,7 +223,8 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
                 tf = _tf(t_ns, f.odom, f.body, t_body)
                 writer.write(topics.odom, "nav_msgs/msg/Odometry", log_ns, {
                     "header": tf["header"], "child_frame_id": f.body,
-                    "pose": {"pose": {"position": tf["transform"]["translation"], "orientation": tf["transform"]["rotation"]},
+                    "pose": {"pose": {"position": tf["transform"]["translation"],
+                                      "orientation": tf["transform"]["rotation"]},
                              "covariance": np.diag([1e-3] * 6).ravel()},
                     "twist": {"twist": {"linear": {"x": odom_twist[0][i]}, "angular": {"z": odom_twist[1][i]}},
                               "covariance": np.diag([1e-3] * 6).ravel()}})
@@ -224,7 +234,8 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
 
 def _tf(t_ns: int, parent: str, child: str, t: np.ndarray) -> dict:
     return {"header": {"stamp": stamp(t_ns), "frame_id": parent}, "child_frame_id": child,
-            "transform": {"translation": dict(zip("xyz", t[:3, 3])), "rotation": dict(zip("xyzw", matrix_to_quat(t[:3, :3])))}}
+            "transform": {"translation": dict(zip("xyz", t[:3, 3])),
+                          "rotation": dict(zip("xyzw", matrix_to_quat(t[:3, :3])))}}
 
 
 def _sim_metadata(sim: Simulation) -> dict[str, str]:
@@ -242,7 +253,8 @@ def _sim_metadata(sim: Simulation) -> dict[str, str]:
 def _layout_metadata(sim: Simulation, labels_png: bytes) -> dict[str, str]:
     w, sc = sim.world, sim.scenario
     return {
-        "terrains": json.dumps(list(w.terrains)), "origin_x": repr(float(w.origin[0])), "origin_y": repr(float(w.origin[1])),
+        "terrains": json.dumps(list(w.terrains)), "origin_x": repr(float(w.origin[0])),
+        "origin_y": repr(float(w.origin[1])),
         "resolution_m": repr(float(w.res)), "width": str(w.labels.shape[1]), "height": str(w.labels.shape[0]),
         "background": sc.background, "regions": json.dumps([asdict(r) for r in sc.regions]),
         "goal": json.dumps(sc.goal), "obstacles": json.dumps(sc.obstacles),

@@ -7,6 +7,7 @@ concrete, bush like marble_rocks, and mud like nothing known.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -32,12 +33,11 @@ PHYSICS: dict[str, TerrainPhysics] = {
     "concrete": TerrainPhysics(0.35, (15.0, 45.0), 60.0, 0.0, 0.0, 0.002, 0.001, 0.85, 0.004, 0.08, 0.01, 0.0, 0.5),
     "grass": TerrainPhysics(0.6, (4.0, 20.0), 7.0, 0.02, 1.0, 0.030, 0.006, 0.62, 0.015, 0.18, 0.03, 0.02, 0.6),
     "marble_rocks": TerrainPhysics(2.4, (6.0, 40.0), 50.0, 0.55, 6.0, 0.004, 0.006, 0.72, 0.025, 0.60, 0.10, 0.05, 0.8),
-    "pebble_pavement": TerrainPhysics(0.45, (15.0, 45.0), 55.0, 0.02, 0.8, 0.003, 0.0015, 0.82, 0.006, 0.10, 0.015, 0.0, 0.5),
+    "pebble_pavement": TerrainPhysics(0.45, (15.0, 45.0), 55.0, 0.02, 0.8, 0.003, 0.0015, 0.82, 0.006, 0.10, 0.015,
+                                      0.0, 0.5),
     "bush": TerrainPhysics(2.2, (6.0, 38.0), 42.0, 0.5, 5.0, 0.008, 0.007, 0.68, 0.03, 0.58, 0.095, 0.06, 0.75),
     "mud": TerrainPhysics(0.5, (2.0, 10.0), 8.0, 0.05, 1.0, 0.120, 0.025, 0.30, 0.150, 0.35, 0.04, 0.40, 0.45),
 }
-
-KNOWN_TERRAINS = ("concrete", "grass", "marble_rocks")
 
 
 def physics(name: str) -> TerrainPhysics:
@@ -49,7 +49,7 @@ def physics(name: str) -> TerrainPhysics:
 
 def varied(p: TerrainPhysics, rng: np.random.Generator, spread: float = 0.08) -> TerrainPhysics:
     """The same terrain on another day: every scalar parameter jittered by a few percent."""
-    changes = {}
+    changes: dict[str, Any] = {}
     for f in fields(p):
         v = getattr(p, f.name)
         if isinstance(v, float):

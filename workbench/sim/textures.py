@@ -51,6 +51,8 @@ def _fbm(rng: np.random.Generator, shape, res: float, octaves) -> np.ndarray:
         if out is None:
             return cv2.addWeighted(u, k, u, 0.0, -127.5 * k, dtype=cv2.CV_32F)
         cv2.addWeighted(out, 1.0, u, k, -127.5 * k, dst=out, dtype=cv2.CV_32F)
+    if out is None:  # no octave and no pixel noise: flat
+        out = np.zeros(shape, np.float32)
     return out
 
 
@@ -351,9 +353,9 @@ def shadow_mask(shape: tuple[int, int], res_m: float, rng: np.random.Generator) 
     ws = _coarse(shape, res_m, wres)
     canopy = _fbm(rng, ws, wres, [(3.0, 1.0), (1.2, 0.6), (0.5, 0.35)])
     leafy = _fbm(rng, ws, wres, [(0.12, 1.0), (0.05, 0.6)])
-    m = cv2.compare(cv2.addWeighted(canopy, 2.5, leafy, 0.6, -1.0), 0.0, cv2.CMP_GT)
-    m[leafy > 1.9] = 0  # sun flecks through the canopy
-    m = cv2.GaussianBlur(m.astype(_F32) * _F32(1 / 255.0), (0, 0), 0.05 / wres)
+    mask = np.where(cv2.addWeighted(canopy, 2.5, leafy, 0.6, -1.0) > 0, 255, 0).astype(np.uint8)  # cv2.compare's
+    mask[leafy > 1.9] = 0  # sun flecks through the canopy
+    m = cv2.GaussianBlur(mask.astype(_F32) * _F32(1 / 255.0), (0, 0), 0.05 / wres)
     depth = _F32(0.575) + _F32(0.075) * np.clip(_noise(rng, ws, wres, 2.5), -1.0, 1.0)  # 1 - level
     out = cv2.resize(_F32(1.0) - m * depth, (shape[1], shape[0]), interpolation=cv2.INTER_LINEAR)
     return np.ascontiguousarray(np.clip(out[:h, :w], 0.35, 1.0), dtype=_F32)

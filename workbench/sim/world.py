@@ -72,7 +72,10 @@ def build_world(background: str, regions: tuple[Region, ...], bounds: tuple[floa
     w, h = int(np.ceil((xmax - xmin) / res)) + 1, int(np.ceil((ymax - ymin) / res)) + 1
     terrains = [background] + sorted({r.terrain for r in regions} - {background})
     labels = np.zeros((h, w), np.uint8)
-    to_px = lambda pts: np.rint((np.asarray(pts, float) - [xmin, ymin]) / res).astype(np.int32)  # noqa: E731
+
+    def to_px(pts: object) -> np.ndarray:
+        return np.rint((np.asarray(pts, float) - [xmin, ymin]) / res).astype(np.int32)
+
     for reg in regions:
         idx = terrains.index(reg.terrain)
         if reg.shape == "band":

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Iterable
 
 import numpy as np
+
+from ..models.meta import ClusterReport
 
 # Looks of the simulated terrains, so a viewer recognises them; others get a stable hashed colour.
 TERRAIN = {
@@ -25,18 +28,19 @@ def terrain_color(name: str | None) -> tuple[int, int, int]:
         return TERRAIN[name]
     if "≈" in name:  # novel-N≈TERRAIN: the cluster inherits the terrain's preference, so its colour family
         base = np.array(terrain_color(name.split("≈", 1)[1]), float)
-        return tuple(int(v) for v in base * 0.6 + np.array(NOVEL) * 0.4)
+        r, g, b = (int(v) for v in base * 0.6 + np.array(NOVEL) * 0.4)
+        return r, g, b
     h = hashlib.sha256(name.encode()).digest()
     return (64 + h[0] % 192, 64 + h[1] % 192, 64 + h[2] % 192)
 
 
-def terrain_colors(labels) -> np.ndarray:
+def terrain_colors(labels: Iterable[str | None]) -> np.ndarray:
     return np.array([terrain_color(t) for t in labels], np.uint8).reshape(-1, 3)
 
 
-def decision_color(cluster: dict) -> tuple[int, int, int]:
+def decision_color(cluster: ClusterReport) -> tuple[int, int, int]:
     """An adaptation cluster's colour: its assigned terrain's family if extrapolated, else NO_MATCH."""
-    return terrain_color(cluster["name"]) if cluster.get("decision") == "extrapolated" else NO_MATCH
+    return terrain_color(cluster.name) if cluster.decision == "extrapolated" else NO_MATCH
 
 
 def _cost_lut() -> np.ndarray:

@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
+from ..datasets import Dataset
 from ..datasets import load as load_dataset
-from ..errors import WorkbenchError
+from ..models.data import check_schema
 from . import blueprint, colors
-from .scene import SPACES, embed, fit_spaces, known_data, load_models, log_spaces
+from .latent import subsample
+from .scene import SPACES, Reviewed, embed, fit_spaces, known_data, load_models, log_spaces, same_source
 from .sink import RrdSink
 
 GRID = 8  # patches per side of each terrain's grid
@@ -38,7 +40,7 @@ def patch_grid(patches: np.ndarray, views: np.ndarray, n: int = GRID, seed: int 
     s = patches.shape[2]
     out = np.zeros((n * s, n * s, 3), np.uint8)
     idx = np.unique(np.linspace(0, len(patches) - 1, min(n * n, len(patches))).round().astype(int)) \
-        if len(patches) else []
+        if len(patches) else np.zeros(0, int)
     for k, i in enumerate(idx):
         v = int(np.argmax(views[i]))
         r, c = divmod(k, n)
@@ -46,17 +48,15 @@ def patch_grid(patches: np.ndarray, views: np.ndarray, n: int = GRID, seed: int 
     return out
 
 
-def _cluster_colors(m, ds, idx: np.ndarray, cols: np.ndarray) -> np.ndarray:
+def _cluster_colors(m: Reviewed, ds: Dataset, idx: np.ndarray, cols: np.ndarray) -> np.ndarray:
     """Samples of a PATERN⁺ model's novel clusters in the colour of the cluster's extrapolation decision."""
-    from .review import same_source
-
     src = ds.samples["source"].to_numpy()[idx]
     t = ds.samples["time_s"].to_numpy()[idx]
-    for c in (m.adaptation or {}).get("clusters", []):
-        for r in c["time_ranges"]:
+    for c in m.clusters:
+        for r in c.time_ranges:
             for k, info in enumerate(ds.info.sources):
-                if same_source(r["source"], Path(info.path)):
-                    cols[(src == k) & (t >= r["start_s"]) & (t <= r["end_s"])] = colors.decision_color(c)
+                if same_source(r.source, Path(info.path)):
+                    cols[(src == k) & (t >= r.start_s) & (t <= r.end_s)] = colors.decision_color(c)
     return cols
 
 
@@ -64,20 +64,18 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]+", "_", name)
 
 
-def review_dataset(source: str, model_paths: list[str], out: str | Path | None, known_paths: list[str] | None = None,
-                   spawn: bool = False, per_terrain: int = 250) -> DatasetSummary:
+def review_dataset(source: str, model_paths: list[str], out: str | Path | None, *,
+                   known_paths: list[str] | None = None, spawn: bool = False, per_terrain: int = 250
+                   ) -> DatasetSummary:
     models = load_models(model_paths)
     ds = load_dataset(source)
-    if list(ds.feature_names) != models[0].model.feature_names:
-        raise WorkbenchError("the model and the dataset have different feature schemas", source)
+    check_schema(models[0].model, ds, source)
     src_names = [Path(x.path).stem for x in ds.info.sources]
     source_idx = ds.samples["source"].to_numpy()
     # Unlabeled samples are grouped by recording: a novel set's logs are usually one terrain each.
     labels = np.array([t if t is not None else f"unlabeled · {src_names[s]}" for t, s in zip(ds.labels, source_idx)],
                       dtype=object)
     names = list(dict.fromkeys(sorted(set(labels.tolist()))))
-    from .latent import subsample
-
     idx = subsample(labels, per_terrain)
     patches, views, feats = np.asarray(ds.patches[idx]), ds.views[idx], ds.features[idx]
     known, notes = known_data(models, known_paths, per_terrain)

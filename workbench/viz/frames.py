@@ -85,11 +85,11 @@ class Track:
     dist: np.ndarray  # (n,) cumulative path length at each odometry sample
 
     @classmethod
-    def of(cls, odom: Series) -> "Track":
+    def of(cls, odom: Series) -> Track:
         step = np.hypot(*np.diff(odom.v[:, :2], axis=0).T)
         return cls(odom, np.concatenate([[0.0], np.cumsum(step)]))
 
-    def pose(self, t_ns) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def pose(self, t_ns: int | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         x, y, _, yaw = pose_at(self.odom, np.asarray(t_ns))
         return x, y, yaw
 
@@ -119,8 +119,12 @@ def plan_frame(cmap: CostMap, goal: np.ndarray, velocity: tuple[float, float], d
                cfg: PlannerConfig = PlannerConfig(), unknown: float = CostMapConfig().unknown_cost) -> Plan:
     """The planner's choice on this cost map alone, from the robot at the origin. Beyond the frame nothing is
     known, so the cost-to-go is the straight walk to the goal at the planner's length weight."""
-    cost_at = lambda xy: cmap.lookup(xy[..., 0], xy[..., 1], unknown)  # noqa: E731
-    to_go = lambda xy: cfg.length_weight * np.hypot(xy[:, 0] - goal[0], xy[:, 1] - goal[1])  # noqa: E731
+    def cost_at(xy: np.ndarray) -> np.ndarray:
+        return cmap.lookup(xy[..., 0], xy[..., 1], unknown)
+
+    def to_go(xy: np.ndarray) -> np.ndarray:
+        return cfg.length_weight * np.hypot(xy[:, 0] - goal[0], xy[:, 1] - goal[1])
+
     return plan((0.0, 0.0, 0.0), velocity, dt, to_go, cost_at, cfg)
 
 

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import itertools
-from typing import Callable
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -13,13 +16,15 @@ from ..geometry import to_world
 from ..ingest.patches import decode_image
 from ..plan.costmap import cost_map
 from . import blueprint, colors, frames
+from .review_scene import ReviewScene, ReviewSummary, camera_stride, review_frames
 from .scene import SPACES, log_spaces
 from .sink import RrdSink
 
-MODEL_COLORS = [(40, 120, 255), (255, 255, 255), (255, 160, 0)]  # chosen trajectory per model
+Color = tuple[int, int, int]
+MODEL_COLORS: list[Color] = [(40, 120, 255), (255, 255, 255), (255, 160, 0)]  # chosen trajectory per model
 
 
-def _ts(t_ns) -> np.ndarray:
+def _ts(t_ns: np.ndarray) -> np.ndarray:
     return np.asarray(t_ns, np.int64).astype("datetime64[ns]")
 
 
@@ -28,7 +33,7 @@ def jpeg(rgb: np.ndarray, quality: int) -> rr.EncodedImage:
     return rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg")
 
 
-def camera_image(msg, msgtype: str, quality: int = 85) -> rr.EncodedImage | None:
+def camera_image(msg: Any, msgtype: str, *, quality: int = 85) -> rr.EncodedImage | None:
     """The recording's own compressed bytes where it has them (no re-encoding), else the frame as JPEG."""
     if msgtype.endswith("CompressedImage"):
         data = bytes(msg.data)
@@ -39,7 +44,18 @@ def camera_image(msg, msgtype: str, quality: int = 85) -> rr.EncodedImage | None
     return None if bgr is None else jpeg(bgr[..., ::-1], quality)
 
 
-def _series(rec, path: str, t_ns, frame, values, name: str, color) -> None:
+@dataclass
+class _Canvas:
+    """Where a review draws: the rerun stream, the scene, the reduced BEV geometry and the recorded path."""
+
+    rec: rr.RecordingStream
+    scene: ReviewScene
+    geo: frames.Geometry
+    track: frames.Track
+
+
+def _series(rec: rr.RecordingStream, path: str, t_ns: np.ndarray, frame: np.ndarray, values: np.ndarray, *,
+            name: str, color: Color) -> None:
     rec.log(path, rr.SeriesLines(names=name, colors=color), static=True)
     if len(values):
         rec.send_columns(path, indexes=[rr.TimeColumn("log_time", timestamp=_ts(t_ns)),
@@ -47,87 +63,116 @@ def _series(rec, path: str, t_ns, frame, values, name: str, color) -> None:
                          columns=rr.Scalars.columns(scalars=np.asarray(values, np.float64)))
 
 
-def write_review(src, models, samples, time_s, scored, novelty, tau, stretches, known, known_phi, projs, out, spawn,
-                 cfg, notes, progress: Callable[[float], None] | None = None):
-    from .review import ReviewSummary, camera_stride, review_frames
-
+def write_review(scene: ReviewScene, out: str | Path | None, *, spawn: bool = False,
+                 progress: Callable[[float], None] | None = None) -> ReviewSummary:
+    """Write `scene` to `out` (.rrd, renamed into place once complete) or a spawned viewer; `progress(fraction)`
+    as the reviewed frames go by."""
+    src, models = scene.src, scene.models
     st = src.streams
-    cam_t = st.camera_t
-    n_frames = len(cam_t)
-    reviewed = review_frames(cam_t, cfg.rate_hz)
-    review_set = set(int(k) for k in reviewed)
-    geo = frames.geometry(src, cfg.scale)
+    reviewed = review_frames(st.camera_t, scene.cfg.rate_hz)
+    geo = frames.geometry(src, scene.cfg.scale)
     track = frames.Track.of(st.odom)
-    sample_frame = (np.searchsorted(cam_t, samples.t_ns, side="right") - 1).clip(0, max(n_frames - 1, 0))
     bp = blueprint.recording([(m.id, m.name) for m in models])
     sink = RrdSink(out, "workbench_review", bp, spawn=spawn)
     with sink:
-        rec = sink.rec
-        rec.log("review", rr.TextDocument(_describe(src, models, notes), media_type="text/markdown"), static=True)
-        for m, s, pr, kp in zip(models, scored, projs, known_phi):
-            log_spaces(rec, m, pr, known, kp)
+        c = _Canvas(sink.rec, scene, geo, track)
+        c.rec.log("review", rr.TextDocument(_describe(scene), media_type="text/markdown"), static=True)
+        for m, s, pr, kp in zip(models, scene.scored, scene.projs, scene.known_phi):
+            log_spaces(c.rec, m, pr, scene.known, kp)
             for space in SPACES:
-                rec.log(f"latent/{m.id}/{space}/log", rr.Points3D(pr[space](s.phi[space]), colors=s.colors,
-                                                                   radii=0.015), static=True)
-        for i, (m, s) in enumerate(zip(models, scored)):
-            c = MODEL_COLORS[i % len(MODEL_COLORS)]
-            _series(rec, f"timeseries/u_vis/{m.id}", samples.t_ns, sample_frame, s.u_vis, m.name, c)
-            _series(rec, f"timeseries/u_pro/{m.id}", samples.t_ns, sample_frame, s.u_pro, m.name, c)
-        _series(rec, "timeseries/novelty/score", samples.t_ns, sample_frame, novelty,
-                f"(u_vis − u_pro)² · {models[0].name}", (255, 140, 0))
-        if tau is not None:
-            _series(rec, "timeseries/novelty/threshold", samples.t_ns, sample_frame, np.full(len(samples), tau),
-                    "τ", (200, 200, 200))
-        half = np.int64(0.25e9)
-        (x0, x1), (y0, y1) = (v.reshape(2, -1) for v in track.pose(np.concatenate([cam_t - half, cam_t + half]))[:2])
-        _series(rec, "timeseries/speed", cam_t, np.arange(n_frames), np.hypot(x1 - x0, y1 - y0) / 0.5, "speed",
-                (120, 200, 255))
-        events = [(a, "WARN", f"{models[0].name}: novelty above τ from {a:.1f} s to {b:.1f} s") for a, b in stretches]
-        events += [e for s in scored for e in s.events]
-        for t, level, text in sorted(events, key=lambda e: e[0]):
-            t_ns = st.start_ns + int(t * 1e9)
-            rec.set_time("log_time", timestamp=np.datetime64(t_ns, "ns"))
-            rec.set_time("frame", sequence=int(np.searchsorted(cam_t, t_ns, side="right") - 1) if n_frames else 0)
-            rec.log("events", rr.TextLog(text, level=level))
+                c.rec.log(f"latent/{m.id}/{space}/log", rr.Points3D(pr[space](s.phi[space]), colors=s.colors,
+                                                                     radii=0.015), static=True)
+        _log_series(c)
+        _log_events(c)
         whole = track.path_until(st.odom.t[-1])
-        rec.log("world/recorded_path", rr.LineStrips2D([whole * [1, -1]], colors=(90, 90, 90), radii=0.02),
-                static=True)
-
-        messages = src.rec.messages([src.roles.camera])
-        head = list(itertools.islice(messages, 30))
-        fps = (n_frames - 1) / max((cam_t[-1] - cam_t[0]) / 1e9, 1e-9) if n_frames > 1 else 0.0
-        sizes = [len(bytes(m.msg.data)) for m in head]
-        stride = camera_stride(sizes, fps, cfg.camera_mb_per_min)
-        sorted_of_log = np.empty_like(st.camera_log_order)
-        sorted_of_log[st.camera_log_order] = np.arange(n_frames)
-        logged, prev_t = 0, -np.inf
-        ctype = src.roles.camera_type
-        for log_idx, m in enumerate(itertools.chain(head, messages)):
-            k = int(sorted_of_log[log_idx])
-            if k % stride and k not in review_set:
-                continue
-            rec.set_time("frame", sequence=k)
-            rec.set_time("log_time", timestamp=np.datetime64(int(cam_t[k]), "ns"))
-            if k % stride == 0:
-                img = camera_image(m.msg, ctype)
-                if img is not None:
-                    rec.log("camera/image", img)
-                    logged += 1
-            if k in review_set:
-                bgr = decode_image(m.msg, ctype)
-                if bgr is not None:
-                    _review_frame(rec, geo, track, models, scored, projs, samples, int(cam_t[k]), prev_t,
-                                  cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), cfg)
-                prev_t = cam_t[k]
-                if progress:
-                    progress(len([r for r in reviewed if r <= k]) / len(reviewed))
-        summary = ReviewSummary(str(src.path), (st.end_ns - st.start_ns) / 1e9, n_frames, stride, logged,
-                                [int(k) for k in reviewed], len(samples), [m.name for m in models], tau, notes=notes)
+        c.rec.log("world/recorded_path", rr.LineStrips2D([whole * [1, -1]], colors=(90, 90, 90), radii=0.02),
+                  static=True)
+        stride, logged = _log_camera(c, reviewed, progress=progress)
+        summary = ReviewSummary(str(src.path), (st.end_ns - st.start_ns) / 1e9, len(st.camera_t), stride, logged,
+                                [int(k) for k in reviewed], len(scene.samples), [m.name for m in models], scene.tau,
+                                notes=scene.notes)
         summary.bytes = sink.close()
     return summary
 
 
-def _review_frame(rec, geo, track, models, scored, projs, samples, t_ns, prev_t, rgb, cfg) -> None:
+def _log_series(c: _Canvas) -> None:
+    """Per model u_vis and u_pro, the first model's novelty and τ per sample; the speed per camera frame."""
+    scene, rec = c.scene, c.rec
+    samples, cam_t = scene.samples, scene.src.streams.camera_t
+    n_frames = len(cam_t)
+    sample_frame = (np.searchsorted(cam_t, samples.t_ns, side="right") - 1).clip(0, max(n_frames - 1, 0))
+    for i, (m, s) in enumerate(zip(scene.models, scene.scored)):
+        color = MODEL_COLORS[i % len(MODEL_COLORS)]
+        _series(rec, f"timeseries/u_vis/{m.id}", samples.t_ns, sample_frame, s.u_vis, name=m.name, color=color)
+        _series(rec, f"timeseries/u_pro/{m.id}", samples.t_ns, sample_frame, s.u_pro, name=m.name, color=color)
+    _series(rec, "timeseries/novelty/score", samples.t_ns, sample_frame, scene.novelty,
+            name=f"(u_vis − u_pro)² · {scene.models[0].name}", color=(255, 140, 0))
+    if scene.tau is not None:
+        _series(rec, "timeseries/novelty/threshold", samples.t_ns, sample_frame, np.full(len(samples), scene.tau),
+                name="τ", color=(200, 200, 200))
+    half = np.int64(0.25e9)
+    (x0, x1), (y0, y1) = (v.reshape(2, -1) for v in c.track.pose(np.concatenate([cam_t - half, cam_t + half]))[:2])
+    _series(rec, "timeseries/speed", cam_t, np.arange(n_frames), np.hypot(x1 - x0, y1 - y0) / 0.5, name="speed",
+            color=(120, 200, 255))
+
+
+def _log_events(c: _Canvas) -> None:
+    """Text entries at their times: the novel stretches, and each model's adaptation decisions."""
+    scene = c.scene
+    st = scene.src.streams
+    cam_t = st.camera_t
+    events = [(a, "WARN", f"{scene.models[0].name}: novelty above τ from {a:.1f} s to {b:.1f} s")
+              for a, b in scene.stretches]
+    events += [e for s in scene.scored for e in s.events]
+    for t, level, text in sorted(events, key=lambda e: e[0]):
+        t_ns = st.start_ns + int(t * 1e9)
+        c.rec.set_time("log_time", timestamp=np.datetime64(t_ns, "ns"))
+        c.rec.set_time("frame", sequence=int(np.searchsorted(cam_t, t_ns, side="right") - 1) if len(cam_t) else 0)
+        c.rec.log("events", rr.TextLog(text, level=level))
+
+
+def _log_camera(c: _Canvas, reviewed: np.ndarray, *, progress: Callable[[float], None] | None) -> tuple[int, int]:
+    """One pass over the camera frames in log order: every n-th frame's image (within the camera's share of the
+    file), and at the `reviewed` ones the BEV, cost maps and plans. Returns (n, frames logged)."""
+    src, cfg = c.scene.src, c.scene.cfg
+    st = src.streams
+    cam_t = st.camera_t
+    n_frames = len(cam_t)
+    review_set = {int(k) for k in reviewed}
+    messages = src.rec.messages([src.roles.camera])
+    head = list(itertools.islice(messages, 30))
+    fps = (n_frames - 1) / max((cam_t[-1] - cam_t[0]) / 1e9, 1e-9) if n_frames > 1 else 0.0
+    sizes = [len(bytes(m.msg.data)) for m in head]
+    stride = camera_stride(sizes, fps, cfg.camera_mb_per_min)
+    sorted_of_log = np.empty_like(st.camera_log_order)
+    sorted_of_log[st.camera_log_order] = np.arange(n_frames)
+    logged, prev_t = 0, None
+    ctype = src.roles.camera_type
+    for log_idx, m in enumerate(itertools.chain(head, messages)):
+        k = int(sorted_of_log[log_idx])
+        if k % stride and k not in review_set:
+            continue
+        c.rec.set_time("frame", sequence=k)
+        c.rec.set_time("log_time", timestamp=np.datetime64(int(cam_t[k]), "ns"))
+        if k % stride == 0:
+            img = camera_image(m.msg, ctype)
+            if img is not None:
+                c.rec.log("camera/image", img)
+                logged += 1
+        if k in review_set:
+            bgr = decode_image(m.msg, ctype)
+            if bgr is not None:
+                _review_frame(c, t_ns=int(cam_t[k]), after=prev_t, rgb=cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+            prev_t = int(cam_t[k])
+            if progress:
+                progress(len([r for r in reviewed if r <= k]) / len(reviewed))
+    return stride, logged
+
+
+def _review_frame(c: _Canvas, *, t_ns: int, after: int | None, rgb: np.ndarray) -> None:
+    """The BEV, each model's cost map and plan, the robot and the current samples at the frame of `t_ns`; the
+    current samples are those since the reviewed frame at `after` (from the start if None)."""
+    rec, geo, track, scene, cfg = c.rec, c.geo, c.track, c.scene, c.scene.cfg
     bev = geo.proj.project(rgb)
     rec.log("bev/image", jpeg(frames.bev_image(geo, bev), cfg.jpeg_quality))
     goal = track.goal(t_ns, cfg.lookahead_m)
@@ -138,8 +183,9 @@ def _review_frame(rec, geo, track, models, scored, projs, samples, t_ns, prev_t,
     rec.log("world/path", rr.LineStrips2D([track.path_until(t_ns) * [1, -1]], colors=(255, 220, 0), radii=0.04))
     rec.log("world/robot", rr.Arrows2D(origins=[[x, -y]], vectors=[[0.6 * np.cos(yaw), -0.6 * np.sin(yaw)]],
                                        colors=(255, 220, 0), radii=0.05))
-    now = (samples.t_ns > prev_t) & (samples.t_ns <= t_ns)
-    for i, (m, s, pr) in enumerate(zip(models, scored, projs)):
+    sample_t = scene.samples.t_ns
+    now = sample_t <= t_ns if after is None else (sample_t > after) & (sample_t <= t_ns)
+    for i, (m, s, pr) in enumerate(zip(scene.models, scene.scored, scene.projs)):
         cmap = cost_map(m.model, bev, geo.proj, frac=geo.frac)
         p = frames.plan_frame(cmap, goal, vel, cfg.plan_dt)
         rec.log(f"cost/{m.id}/image", jpeg(frames.cost_image(geo, cmap), cfg.jpeg_quality))
@@ -158,11 +204,11 @@ def _review_frame(rec, geo, track, models, scored, projs, samples, t_ns, prev_t,
                                                                   colors=colors.CURRENT, radii=0.04))
 
 
-def _describe(src, models, notes) -> str:
-    lines = [f"# Review of `{src.path}`", "", "Models:"] + [f"- **{m.name}**: `{m.path}`" for m in models]
+def _describe(scene: ReviewScene) -> str:
+    lines = [f"# Review of `{scene.src.path}`", "", "Models:"] + [f"- **{m.name}**: `{m.path}`" for m in scene.models]
     lines += ["", "World view: x right, y up (the odometry frame seen from above).",
               "Latent spaces: PCA to 3-D fitted on the known data; grey = log samples, orange = flagged novel, "
               "decision colours = adaptation clusters (magenta: no match), yellow = the current frame's samples."]
-    if notes:
-        lines += ["", "Notes:"] + [f"- {n}" for n in notes]
+    if scene.notes:
+        lines += ["", "Notes:"] + [f"- {n}" for n in scene.notes]
     return "\n".join(lines)

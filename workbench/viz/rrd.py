@@ -21,9 +21,6 @@ class RrdSummary:
     entities: dict[str, EntitySummary]
     blueprints: int  # blueprint stores in the file (the layout a viewer opens with)
 
-    def with_archetype(self, archetype: str) -> list[str]:
-        return sorted(p for p, e in self.entities.items() if archetype in e.archetypes)
-
 
 def read_summary(path: str | Path) -> RrdSummary:
     import pyarrow as pa

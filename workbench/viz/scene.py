@@ -9,8 +9,11 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
+from ..datasets import load as load_dataset
 from ..errors import WorkbenchError
 from ..models import load as load_model
+from ..models.data import check_schema
+from ..models.meta import Adaptation, ClusterReport
 from ..models.model import PaternModel
 from . import colors
 from .latent import Projection, fit, subsample
@@ -26,8 +29,22 @@ class Reviewed:
     model: PaternModel
 
     @property
-    def adaptation(self) -> dict | None:
-        return self.model.meta.get("adaptation")
+    def adaptation(self) -> Adaptation | None:
+        return self.model.meta.adaptation
+
+    @property
+    def clusters(self) -> list[ClusterReport]:
+        """A PATERN⁺ model's novel clusters and their decisions (none for another model)."""
+        return self.adaptation.clusters if self.adaptation is not None else []
+
+
+def same_source(name: str, path: Path) -> bool:
+    """Whether an adaptation report's source name (SOURCE or SOURCE:recording) is this recording."""
+    for cand in (name, name.rsplit(":", 1)[-1]):
+        p = Path(cand)
+        if p.exists() and p.resolve() == path.resolve():
+            return True
+    return Path(name.rsplit(":", 1)[-1]).name == path.name  # written elsewhere: the file name still tells
 
 
 def load_models(paths: list[str]) -> list[Reviewed]:
@@ -36,7 +53,7 @@ def load_models(paths: list[str]) -> list[Reviewed]:
         if not Path(p).exists():
             raise WorkbenchError("no such model", p)
         model = load_model(p)
-        plus = model.meta.get("stage") == "patern+"
+        plus = model.meta.stage == "patern+"
         mid, name = ("patern_plus", "PATERN⁺") if plus else ("patern_minus", "PATERN⁻")
         if any(r.id == mid for r in out):  # two models of one stage: tell them apart by position
             mid, name = f"{mid}_{len(out) + 1}", f"{name} #{len(out) + 1}"
@@ -62,11 +79,9 @@ class Known:
 
 def known_data(models: list[Reviewed], paths: list[str] | None, per_terrain: int) -> tuple[Known | None, list[str]]:
     """`paths`, or the datasets the first model names in model.json where they still exist."""
-    from ..datasets import load as load_dataset
-
     notes = []
     if paths is None:
-        named = [d["path"] for d in models[0].model.meta.get("datasets", [])]
+        named = [d.path for d in models[0].model.meta.datasets]
         paths = [p for p in named if (Path(p) / "info.json").is_file()]
         if len(paths) < len(named):
             notes.append("some of the model's training datasets are not found; latent spaces show fewer known "
@@ -74,8 +89,7 @@ def known_data(models: list[Reviewed], paths: list[str] | None, per_terrain: int
     if not paths:
         return None, notes + ["no known data: latent spaces show the model's cluster centroids only"]
     ds = load_dataset(paths if len(paths) > 1 else paths[0])
-    if list(ds.feature_names) != models[0].model.feature_names:
-        raise WorkbenchError("the model and the known data have different feature schemas", ", ".join(paths))
+    check_schema(models[0].model, ds, ", ".join(paths))
     labels = ds.labels
     idx = subsample(labels, per_terrain)
     idx = idx[np.array([lab is not None for lab in labels[idx]], bool)]
@@ -99,7 +113,7 @@ def fit_spaces(m: Reviewed, known_phi: dict[str, np.ndarray] | None, fallback: d
     """A PCA per space on the known data (or, without any, on `fallback` and the cluster centroids)."""
     out = {}
     for space, key in zip(SPACES, ("vis", "pro")):
-        cents = np.array([c["centroid"] for c in m.model.meta.get("clusters", {}).get(key, {}).values()]
+        cents = np.array([c.centroid for c in m.model.meta.clusters_in(key).values()]
                          ).reshape(-1, m.model.arch.embed_dim)
         data = known_phi[space] if known_phi is not None and len(known_phi[space]) >= 4 else \
             np.concatenate([fallback[space].reshape(-1, cents.shape[1]), cents])
@@ -113,12 +127,12 @@ def log_spaces(rec: rr.RecordingStream, m: Reviewed, projs: dict[str, Projection
     novel clusters in their decision's colour), labeled."""
     for space, key in zip(SPACES, ("vis", "pro")):
         base = f"latent/{m.id}/{space}"
-        if known is not None:
-            rec.log(f"{base}/known", rr.Points3D(projs[space](known_phi[space]), colors=colors.terrain_colors(known.labels),
-                                                 radii=0.01), static=True)
-        clusters = m.model.meta.get("clusters", {}).get(key, {})
+        if known is not None and known_phi is not None:  # embeddings come with the known data
+            rec.log(f"{base}/known", rr.Points3D(projs[space](known_phi[space]),
+                                                 colors=colors.terrain_colors(known.labels), radii=0.01), static=True)
+        clusters = m.model.meta.clusters_in(key)
         if clusters:
             names = list(clusters)
-            cents = np.array([clusters[n]["centroid"] for n in names])
+            cents = np.array([clusters[n].centroid for n in names])
             rec.log(f"{base}/centroids", rr.Points3D(projs[space](cents), colors=colors.terrain_colors(names),
                                                      radii=0.04, labels=names, show_labels=True), static=True)

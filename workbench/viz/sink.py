@@ -1,4 +1,5 @@
-"""A rerun recording written to a temporary path and renamed into place when complete, or a spawned viewer."""
+"""A rerun recording written to a temporary path and renamed into place when complete (`workbench.files`), or a
+spawned viewer."""
 
 from __future__ import annotations
 
@@ -6,25 +7,27 @@ import os
 from pathlib import Path
 
 import rerun as rr
+import rerun.blueprint as rrb
 
 from ..errors import WorkbenchError
+from ..files import install, partial_path, remove
 
 
 class RrdSink:
     """Owns one RecordingStream: `close()` finishes the file and renames it; `abort()` leaves nothing behind."""
 
-    def __init__(self, path: str | Path | None, application_id: str, blueprint=None, spawn: bool = False):
+    def __init__(self, path: str | Path | None, application_id: str, blueprint: rrb.Blueprint | None = None, *,
+                 spawn: bool = False):
         os.environ.setdefault("RERUN_ANALYTICS", "false")  # nothing may reach the network
         self.path = Path(path) if path is not None else None
         self.rec = rr.RecordingStream(application_id)
-        self.tmp = None
-        if self.path is not None:
-            self.tmp = self.path.with_name(f".{self.path.name}.partial")
+        self.tmp = partial_path(self.path) if self.path is not None else None
+        if self.tmp is not None:
             self.rec.save(self.tmp, default_blueprint=blueprint)
         elif spawn:
             try:
                 self.rec.spawn(default_blueprint=blueprint)
-            except Exception as e:  # no viewer installed or no display: say so in one line
+            except (OSError, RuntimeError) as e:  # no viewer installed or no display: say so in one line
                 raise WorkbenchError(f"could not spawn the rerun viewer: {e}") from None
         else:
             raise WorkbenchError("give --out FILE.rrd or --spawn")
@@ -33,9 +36,9 @@ class RrdSink:
         """Finish the recording; the size written in bytes (0 for a spawned viewer)."""
         self.rec.flush()
         self.rec.disconnect()
-        if self.tmp is None:
+        if self.path is None or self.tmp is None:
             return 0
-        self.tmp.replace(self.path)
+        install(self.tmp, self.path)
         return self.path.stat().st_size
 
     def abort(self) -> None:
@@ -43,11 +46,11 @@ class RrdSink:
             self.rec.disconnect()
         finally:
             if self.tmp is not None:
-                self.tmp.unlink(missing_ok=True)
+                remove(self.tmp)
 
-    def __enter__(self) -> "RrdSink":
+    def __enter__(self) -> RrdSink:
         return self
 
-    def __exit__(self, exc_type, *exc) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
         if exc_type is not None:
             self.abort()

@@ -3,7 +3,6 @@ way ingest and adapt make them (footprint patches paired with proprioceptive fea
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,10 +11,9 @@ import numpy as np
 from ..ingest.calibration import Calibration, calibrate
 from ..ingest.config import IngestConfig
 from ..ingest.patches import extract_patches
-from ..ingest.sampling import plan_samples
+from ..ingest.samples import usable_samples
 from ..ingest.streams import Streams, read_streams
 from ..ingest.topics import Roles, resolve
-from ..ingest.windows import proprio_features
 from ..ros.reader import Recording, open_recording
 
 
@@ -39,26 +37,30 @@ class LogSamples:
     patches: np.ndarray  # (N, V, S, S, 3) RGB
     views: np.ndarray  # (N, V) bool
     features: np.ndarray  # (N, F)
+    feature_names: list[str]
 
     def __len__(self) -> int:
         return len(self.t_ns)
 
 
 def open_source(path: str | Path, config: IngestConfig) -> Source:
+    """The recording at `path`, open (the caller closes `Source.rec`), with its streams read and calibrated."""
     rec = open_recording(path)
-    roles = resolve(rec, config.topics)
-    streams = read_streams(rec, roles)
-    calib, notes = calibrate(streams, config.camera_fallback, config.ground_z)
+    try:
+        roles = resolve(rec, config.topics)
+        streams = read_streams(rec, roles)
+        calib, notes = calibrate(streams, config.camera_fallback, config.ground_z)
+    except BaseException:
+        rec.close()
+        raise
     return Source(Path(path), rec, roles, streams, calib, config, list(rec.warnings) + streams.notes + notes)
 
 
 def log_samples(src: Source) -> LogSamples:
     """The log's samples as ingest would write them (none if the robot never moved far enough)."""
     cfg = src.config
-    plan, _ = plan_samples(src.streams, src.calib, cfg.sampling, cfg.gaps, cfg.ground_z)
-    feats, usable, _ = proprio_features(src.streams, plan.t, cfg.features, cfg.gaps)
-    keep = np.flatnonzero(usable)
-    plan = dataclasses.replace(plan, **{f.name: getattr(plan, f.name)[keep] for f in dataclasses.fields(plan)})
+    usable = usable_samples(src.streams, src.calib, cfg)
+    plan = usable.plan
     n, v = plan.frames.shape
     px = cfg.sampling.patch_px
     patches = np.zeros((n, v, px, px, 3), np.uint8)
@@ -70,4 +72,4 @@ def log_samples(src: Source) -> LogSamples:
     if n:
         extract_patches(src.rec, src.roles.camera, src.roles.camera_type, src.streams.camera_log_order, plan,
                         src.calib, px, emit)
-    return LogSamples(plan.t, plan.x, plan.y, plan.speed, patches, views, feats[keep])
+    return LogSamples(plan.t, plan.x, plan.y, plan.speed, patches, views, usable.features, usable.feature_names)

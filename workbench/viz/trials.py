@@ -10,10 +10,10 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ..evaluate.closed_loop import Step
 from ..geometry import to_robot
 from ..plan.bev import BevConfig, bev_pixel
-from ..plan.costmap import CostMap, CostMapConfig
-from ..plan.dwa import Plan
+from ..plan.costmap import CostMapConfig
 from ..sim.world import World
 from . import colors, frames
 from .review_log import jpeg
@@ -25,7 +25,7 @@ MAP_RES_M = 0.05  # terrain map cell in the file: 1 cm labels would make a 3000 
 class TrialRecorder:
     """Opens a rerun recording saved atomically to `path` on `close()` (nothing on disk if it never closes)."""
 
-    def __init__(self, path: str | Path, bev: BevConfig = BevConfig(), costmap: CostMapConfig = CostMapConfig(),
+    def __init__(self, path: str | Path, *, bev: BevConfig = BevConfig(), costmap: CostMapConfig = CostMapConfig(),
                  scale: float = 0.5, max_arcs: int = 30, jpeg_quality: int = 75):
         self.sink = RrdSink(path, "workbench_evaluate")
         self.rec = self.sink.rec
@@ -58,13 +58,14 @@ class TrialRecorder:
                                                                     radii=obs[:, 2] / (world.res * k),
                                                                     colors=(60, 30, 10)), static=True)
 
-    def step(self, method: str, env: str, trial: int, step: int, t: float, frame_bgr, bev_rgb, cmap: CostMap | None,
-             plan: Plan, pose: tuple[float, float, float], path: np.ndarray) -> None:
-        base = f"eval/{env}/{method}/trial_{trial}"
-        self.keys.setdefault(env, {}).setdefault(method, set()).add(trial)
+    def step(self, s: Step) -> None:
+        """One control step of a trial (the evaluator's `StepRecorder` protocol)."""
+        env, plan, pose, frame_bgr, bev_rgb, cmap = s.env, s.plan, s.pose, s.frame_bgr, s.bev_rgb, s.cmap
+        base = f"eval/{env}/{s.method}/trial_{s.trial}"
+        self.keys.setdefault(env, {}).setdefault(s.method, set()).add(s.trial)
         rec = self.rec
-        rec.set_time("step", sequence=step)
-        rec.set_time("sim_time", duration=float(t))
+        rec.set_time("step", sequence=s.index)
+        rec.set_time("sim_time", duration=float(s.t))
         if frame_bgr is not None:
             rec.log(f"{base}/camera", self._jpeg(frame_bgr))
         x, y, yaw = pose
@@ -77,19 +78,20 @@ class TrialRecorder:
                 img = colors.cost_rgb(cmap.cost, cmap.valid)[self.tile_r[:, None], self.tile_c[None, :]]
                 img[~small.any(-1)] = 0  # only the ground the camera saw
                 rec.log(f"{base}/bev/cost", self._jpeg(img[..., ::-1]))
-            rec.log(f"{base}/bev/candidates", rr.LineStrips2D(self._bev(plan.arcs[pick], pose), colors=(200, 200, 255, 90),
-                                                              radii=0.6))
+            rec.log(f"{base}/bev/candidates", rr.LineStrips2D(self._bev(plan.arcs[pick], pose),
+                                                              colors=(200, 200, 255, 90), radii=0.6))
             rec.log(f"{base}/bev/chosen", rr.LineStrips2D([self._bev(chosen[None], pose)[0]], colors=(40, 120, 255),
                                                           radii=2.5))
-        rec.log(f"{base}/world/path", rr.LineStrips2D([self._map(env, np.asarray(path).reshape(-1, 2))],
+        rec.log(f"{base}/world/path", rr.LineStrips2D([self._map(env, np.asarray(s.path).reshape(-1, 2))],
                                                       colors=(255, 220, 0), radii=0.8))
         rec.log(f"{base}/world/robot", rr.Arrows2D(origins=self._map(env, np.array([[x, y]])),
-                                                   vectors=[[np.cos(yaw) * 12, np.sin(yaw) * 12]], colors=(255, 220, 0)))
-        rec.log(f"{base}/world/candidates", rr.LineStrips2D(self._map(env, plan.arcs[pick]), colors=(200, 200, 255, 60),
-                                                            radii=0.4))
+                                                   vectors=[[np.cos(yaw) * 12, np.sin(yaw) * 12]],
+                                                   colors=(255, 220, 0)))
+        rec.log(f"{base}/world/candidates", rr.LineStrips2D(self._map(env, plan.arcs[pick]),
+                                                            colors=(200, 200, 255, 60), radii=0.4))
         rec.log(f"{base}/world/chosen", rr.LineStrips2D([self._map(env, chosen)], colors=(40, 120, 255), radii=1.0))
 
-    def _bev(self, arcs_world: np.ndarray, pose) -> np.ndarray:
+    def _bev(self, arcs_world: np.ndarray, pose: tuple[float, float, float]) -> np.ndarray:
         """World-frame arcs (K, P, 2+) -> logged BEV image coordinates through the robot's pose."""
         fl = to_robot(arcs_world[..., :2], *pose)
         col, row = bev_pixel(self.bev, fl[..., 0], fl[..., 1])
@@ -121,8 +123,11 @@ class TrialRecorder:
     def abort(self) -> None:
         self.sink.abort()
 
-    def __enter__(self) -> "TrialRecorder":
+    def __enter__(self) -> TrialRecorder:
         return self
 
-    def __exit__(self, exc_type, *exc) -> None:
-        self.abort() if exc_type is not None else self.close()
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
+        if exc_type is not None:
+            self.abort()
+        else:
+            self.close()

@@ -1,4 +1,4 @@
-"""The `workbench evaluate` subcommand: argument parsing and output files around `evaluate.run.evaluate`."""
+"""`evaluate`: argument parsing and output files around `evaluate.run.evaluate`."""
 
 from __future__ import annotations
 
@@ -8,17 +8,14 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from ..cliutil import check_out, progress_bar, write_atomic
 from ..errors import WorkbenchError
-from .names import CROSS_WORLD, ENVS, METHODS
+from ..evaluate.names import CROSS_WORLD, ENVS, METHODS
+from ..files import check_out, write_text
+from .common import command, output_flags, progress_bar
 
 
-def add_parser(sub) -> None:
-    e = sub.add_parser("evaluate", help="closed-loop planning in the simulated worlds: the paper's Tables I and II",
-                       description="Drive each method closed loop (camera frame -> BEV cost map -> DWA plan -> "
-                                   "step) in the simulated evaluation worlds and score it against the human "
-                                   "reference path: mean Hausdorff distance (Table I) and preference-aligned "
-                                   "percentage (Table II).")
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    e = command(sub, cmd_evaluate, help="closed-loop planning in the simulated worlds: the paper's Tables I and II")
     e.add_argument("--model", required=True, help="the PATERN⁻ model folder")
     e.add_argument("--known", nargs="+", required=True, metavar="DATASET",
                    help="the labeled known-terrain datasets it was trained on (for PATERN⁺ and the baselines)")
@@ -44,13 +41,11 @@ def add_parser(sub) -> None:
     e.add_argument("--ablations", action="store_true",
                    help="also score PATERN⁺ with each deviation from the paper undone: rule=paper, no feature "
                         "guard, no keep_familiar, no f_pro jitter (a row each)")
-    e.add_argument("--force", action="store_true", help="overwrite --json, --csv and --rrd")
-    e.add_argument("--quiet", action="store_true", help="no progress")
-    e.set_defaults(func=cmd_evaluate)
+    output_flags(e, force="overwrite --json, --csv and --rrd", quiet="no progress")
 
 
 def _envs(args: argparse.Namespace) -> list[str]:
-    from .worlds import env_key
+    from ..evaluate.worlds import env_key
 
     if args.paper_tables or not args.env:
         if args.env and args.paper_tables:
@@ -58,16 +53,16 @@ def _envs(args: argparse.Namespace) -> list[str]:
         if args.lighting:
             raise WorkbenchError(f"--lighting {args.lighting} applies to --env 2 or 3; give --env too")
         return list(ENVS)
-    try:
-        keys = [env_key(e, args.lighting) for e in args.env]
-    except ValueError as err:
-        raise WorkbenchError(str(err)) from None
+    keys = [env_key(e, args.lighting) for e in args.env]
     return list(dict.fromkeys(keys))
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .run import EvaluateConfig, cells, evaluate, quick
-    from .tables import format_tables, summary, to_csv
+    """Drive each method closed loop (camera frame -> BEV cost map -> DWA plan -> step) in the simulated evaluation
+    worlds and score it against the human reference path: mean Hausdorff distance (Table I) and preference-aligned
+    percentage (Table II)."""
+    from ..evaluate.run import EvaluateConfig, cells, evaluate, quick
+    from ..evaluate.tables import format_tables, summary, to_csv
 
     envs = _envs(args)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
@@ -89,15 +84,21 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     for p in [args.model, *args.known]:
         if not Path(p).exists():
             raise WorkbenchError("no such model or dataset", p)
+    if args.trials is not None and args.trials < 1:
+        raise WorkbenchError(f"--trials must be at least 1, not {args.trials}")
+    if args.world_seed < 0 or (args.adapt_world_seed is not None and args.adapt_world_seed < 0):
+        raise WorkbenchError("--world-seed and --adapt-world-seed must be non-negative")
+    if args.adapt_world_seed == args.world_seed:
+        raise WorkbenchError(f"--adapt-world-seed {args.adapt_world_seed} is the world evaluated (--world-seed); "
+                             "give another")
+    if Path(args.work).exists() and not Path(args.work).is_dir():
+        raise WorkbenchError("--work must be a folder (or absent), not a file", args.work)
     cfg = EvaluateConfig(seed=args.seed, world_seed=args.world_seed, adapt_world_seed=args.adapt_world_seed,
                          ablations=args.ablations)
     cfg = quick(cfg) if args.quick else cfg
     if args.trials is not None:
         cfg = replace(cfg, trials=args.trials)
-    try:
-        cfg.validate()
-    except ValueError as err:
-        raise WorkbenchError(str(err)) from None
+    cfg.validate()
     recorder = None
     if args.rrd:
         from ..viz.trials import TrialRecorder
@@ -133,10 +134,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.json:
         trials = [{"method": m, "env": e, "trial": k, **vars(t)} for (m, e) in results.cells()
                   for k, t in enumerate(results.trials[(m, e)])]
-        write_atomic(args.json, json.dumps({**s, "per_trial": trials, "quick": args.quick, "provenance": provenance},
+        write_text(args.json, json.dumps({**s, "per_trial": trials, "quick": args.quick, "provenance": provenance},
                                      indent=1, default=str, allow_nan=False) + "\n")
     if args.csv:
-        write_atomic(args.csv, to_csv(results))
+        write_text(args.csv, to_csv(results))
     for opt in ("json", "csv", "rrd"):
         if getattr(args, opt):
             print(f"wrote {getattr(args, opt)}")

@@ -1,0 +1,43 @@
+"""The `workbench` command: a thin argparse layer over the package's plain functions, one module per group of
+subcommands; errors a user can fix are printed as one line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .. import __version__
+from ..errors import WorkbenchError
+from . import data, evaluate, learn, review
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="workbench",
+        description="Offline, log-driven workbench for preference-aligned terrain navigation on legged robots.")
+    p.add_argument("--version", action="version", version=f"workbench {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    data.add_parsers(sub)
+    learn.add_parsers(sub)
+    review.add_parsers(sub)
+    evaluate.add_parsers(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return args.func(args)
+    except WorkbenchError as e:
+        print(f"workbench {args.command}: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"workbench {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # `workbench inspect ... | head`: the reader left, nothing more to say
+        sys.stderr.close()
+        return 0

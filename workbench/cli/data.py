@@ -1,0 +1,214 @@
+"""`simulate`, `inspect`, `ingest` and `info`: recordings made, summarised and turned into datasets, and what a
+dataset or model holds."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from ..errors import WorkbenchError
+from ..files import check_out
+from .common import command, output_flags, progress_bar
+
+
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    s = command(sub, cmd_simulate, help="write a Spot-like recording of a walk over a simulated terrain world")
+    s.add_argument("scenario", nargs="?", help="scenario name (see --list)")
+    s.add_argument("--out", help="output recording path (.mcap or .bag)")
+    s.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    s.add_argument("--format", choices=("mcap", "mcap-ros1", "bag"),
+                   help="mcap: ROS2 CDR (default); mcap-ros1: ROS1 profile; bag: ROS1 bag (default for .bag)")
+    s.add_argument("--duration", type=float, help="seconds to record (default: the scenario's)")
+    s.add_argument("--seed", type=int, help="random seed (default 0)")
+    s.add_argument("--lighting", choices=("day", "overcast", "night"), help="default: day")
+    s.add_argument("--shadows", action="store_true", help="cast tree shadows over the ground")
+    s.add_argument("--jpeg-quality", type=int, help="JPEG quality of camera frames (default 70)")
+    s.add_argument("--config", help="TOML file overriding simulator settings (tables rig, robot, rates, topics)")
+    output_flags(s, force="overwrite --out if it exists", quiet="no progress bar or summary")
+
+    i = command(sub, cmd_inspect, help="summarise a recording: format, duration, topics, rates, metadata")
+    i.add_argument("recordings", nargs="+", metavar="REC",
+                   help="an .mcap file, a ROS1 .bag, or a ROS2 bag folder; several give one line each")
+    i.add_argument("--json", action="store_true", help="print JSON instead of a table (a list for several)")
+
+    g = command(sub, cmd_ingest, help="recordings -> a labeled, paired vision/proprio dataset")
+    g.add_argument("recordings", nargs="+", metavar="REC", help=".mcap, .bag or ROS2 bag folder")
+    g.add_argument("--out", required=True, help="dataset folder to create")
+    g.add_argument("--terrain", help="label every sample with this terrain (a log on one terrain)")
+    g.add_argument("--labels", help="CSV of start,end,terrain (seconds from each recording's start)")
+    g.add_argument("--topics", help="TOML: [topics] role = name overrides; also [sampling], [features], "
+                                    "[camera_fallback], [gaps] tables")
+    g.add_argument("--jobs", type=int, default=1, help="recordings processed in parallel (default 1)")
+    output_flags(g, force="overwrite --out if it exists", quiet="no progress bar or summary")
+
+    n = command(sub, cmd_info, help="describe a dataset or a model")
+    n.add_argument("path", help="a dataset or model folder")
+    n.add_argument("--json", action="store_true", help="print JSON")
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Write a Spot-like recording (MCAP or ROS1 bag) of a walk over a terrain world."""
+    from ..sim.scenarios import SCENARIOS
+    from ..sim.simulate import SimConfig, plan, simulate
+
+    if args.list:
+        width = max(map(len, SCENARIOS))
+        for name, sc in SCENARIOS.items():
+            print(f"{name:<{width}}  {sc.description}")
+        return 0
+    if not args.scenario or not args.out:
+        raise WorkbenchError("simulate needs SCENARIO and --out PATH (or --list)")
+    out = Path(args.out)
+    check_out(out, args.force, file=True)
+    fmt = args.format or ("bag" if out.suffix == ".bag" else "mcap")
+    if (fmt == "bag") != (out.suffix == ".bag") or out.suffix not in (".bag", ".mcap"):
+        # Readers go by the suffix: a bag named .mcap (or the reverse) could not be read back.
+        raise WorkbenchError(f"a {fmt} recording needs the suffix {'.bag' if fmt == 'bag' else '.mcap'}", out)
+    config = SimConfig(args.scenario)
+    if args.config:
+        from ..config import load_config
+
+        config = load_config(SimConfig, args.config, config, validate=False)  # flags still apply: plan() checks
+    overrides = {"scenario": args.scenario, "format": fmt}
+    if args.seed is not None:  # flags win over the --config file, which wins over the defaults
+        overrides["seed"] = args.seed
+    if args.lighting is not None:
+        overrides["lighting"] = args.lighting
+    if args.duration is not None:
+        overrides["duration"] = args.duration
+    if args.shadows:
+        overrides["shadows"] = True
+    if args.jpeg_quality is not None:
+        if not 1 <= args.jpeg_quality <= 100:
+            raise WorkbenchError(f"--jpeg-quality must be 1-100, not {args.jpeg_quality}")
+        overrides["rig"] = dataclasses.replace(config.rig, jpeg_quality=args.jpeg_quality)
+    config = dataclasses.replace(config, **overrides)
+    sim = plan(config)
+    bar = progress_bar(args.quiet, sim.duration, "sim s", f"simulate {config.scenario}")
+
+    def progress(frac: float) -> None:
+        if bar is not None:
+            bar.update(frac * sim.duration - bar.n)
+
+    try:
+        simulate(config, out, progress=progress, sim=sim)
+    finally:
+        if bar is not None:
+            bar.close()
+    if not args.quiet:
+        print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB, {config.format}, {config.scenario}, "
+              f"{config.lighting}, seed {config.seed})")
+    return 0
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    """Summarise a recording like `mcap info` / `ros2 bag info`."""
+    from ..ros.inspect import format_inspect, format_summary, inspect_recording
+
+    infos = [inspect_recording(path) for path in args.recordings]
+    if args.json:
+        print(json.dumps(infos[0] if len(infos) == 1 else infos, indent=2, default=str))
+    elif len(infos) == 1:
+        print(format_inspect(infos[0]))
+    else:
+        print(format_summary(infos))
+    damaged = False
+    for info in infos:
+        for w in info["warnings"]:
+            print(f"workbench inspect: warning: {info['path']}: {w}", file=sys.stderr)
+            # A damaged recording is shown as far as it could be read; the exit status says it is damaged.
+            damaged |= w.startswith("truncated")
+    return 1 if damaged else 0
+
+
+def cmd_ingest(args: argparse.Namespace) -> int:
+    """Turn recordings into a dataset of footprint patches paired with proprioceptive features, one shard per
+    recording merged in input order."""
+    from ..config import load_config
+    from ..ingest.config import IngestConfig
+    from ..ingest.labels import check_terrain_name, read_label_ranges
+    from ..ingest.pipeline import Labels, ingest
+    from ..ros.reader import open_recording
+
+    if args.terrain is not None and args.labels:
+        raise WorkbenchError("give --terrain or --labels, not both")
+    config = IngestConfig()
+    if args.topics:
+        config = load_config(IngestConfig, args.topics)
+    if args.jobs < 1:
+        raise WorkbenchError(f"--jobs must be at least 1, not {args.jobs}")
+    if args.terrain is not None:
+        labels = Labels(terrain=check_terrain_name(args.terrain))
+    elif args.labels:
+        labels = Labels(ranges=tuple(read_label_ranges(args.labels)), path=args.labels)
+    else:
+        labels = Labels()
+    check_out(Path(args.out), args.force)
+    total = 0.0
+    for path in args.recordings:  # fail fast on unreadable inputs, and size the progress bar in log seconds
+        with open_recording(path) as rec:
+            if rec.start_ns is not None and rec.end_ns is not None:
+                total += (rec.end_ns - rec.start_ns) / 1e9
+    bar = progress_bar(args.quiet, total, "log s", "ingest")
+
+    def on_shard(rep) -> None:
+        if not args.quiet:
+            per = ", ".join(f"{k or 'unlabeled'} {v}" for k, v in rep.per_terrain.items())
+            msg = f"  {rep.path}: {rep.n_samples} samples ({per})"
+            (bar.write if bar is not None else print)(msg)
+        for w in rep.warnings:  # even with --quiet: a warning says the data is not what the log promised
+            msg = f"workbench ingest: warning: {rep.path}: {w}"
+            bar.write(msg, file=sys.stderr) if bar is not None else print(msg, file=sys.stderr)
+
+    def progress(stage: str, frac: float) -> None:
+        if bar is not None:
+            bar.update(frac * total - bar.n)
+
+    try:
+        reports = ingest(args.recordings, args.out, config, labels, jobs=args.jobs, force=args.force,
+                         on_shard=on_shard, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    if not args.quiet:
+        per: dict[str | None, int] = {}
+        dropped: dict[str, int] = {}
+        for rep in reports:
+            for k, v in rep.per_terrain.items():
+                per[k] = per.get(k, 0) + v
+            for k, v in rep.dropped.items():
+                dropped[k] = dropped.get(k, 0) + v
+        n = sum(r.n_samples for r in reports)
+        seconds = sum(r.seconds for r in reports)
+        print(f"wrote {args.out}: {n} samples from {len(reports)} recordings ({seconds:.1f} s of log)")
+        for k, v in sorted(per.items(), key=lambda kv: (kv[0] is None, kv[0] or "")):
+            print(f"  {k or 'unlabeled':<20} {v:6d}")
+        if dropped:
+            print("  dropped poses: " + "; ".join(f"{k}: {v}" for k, v in sorted(dropped.items())))
+    return 0
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    """Describe a dataset (samples per terrain, feature groups, sources) or a model (ranking, networks, metrics,
+    clusters, provenance)."""
+    path = Path(args.path)
+    if not path.exists():
+        raise WorkbenchError("no such dataset or model", path)
+    if path.is_file():
+        raise WorkbenchError("a file, not a dataset or model folder (for a recording, use `workbench inspect`)", path)
+    if (path / "model.json").is_file():
+        from ..models import load as load_model
+        from ..models.describe import describe_model, format_model
+
+        d = describe_model(load_model(args.path), args.path)
+        print(json.dumps(d, indent=2, default=str) if args.json else format_model(d))
+        return 0
+    from ..datasets import load
+    from ..datasets.describe import describe, format_describe
+
+    d = describe(load(args.path))
+    print(json.dumps(d, indent=2, default=str) if args.json else format_describe(d))
+    return 0

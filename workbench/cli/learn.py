@@ -1,0 +1,128 @@
+"""`train` (PATERN⁻ from labeled datasets and a ranking) and `adapt` (PATERN⁺ from new, unlabeled data)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..errors import WorkbenchError
+from ..files import check_out, write_text
+from ..records import to_json
+from .common import command, output_flags
+
+if TYPE_CHECKING:
+    from ..adapt.report import AdaptReport
+
+
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    t = command(sub, cmd_train, help="train PATERN⁻ from labeled datasets and an operator's ranking")
+    t.add_argument("datasets", nargs="+", metavar="DATASET", help="labeled dataset folders (from ingest)")
+    t.add_argument("--preferences", required=True, help='TOML: order = ["concrete", "grass", "marble_rocks"]')
+    t.add_argument("--out", required=True, help="model folder to create")
+    t.add_argument("--epochs", type=int, help="cap on every network's epochs (default: early stopping within 40 per "
+                                             "encoder and 150 per utility; a low cap leaves the utilities unfit)")
+    t.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    output_flags(t, force="overwrite --out if it exists", quiet="no per-epoch progress or summary")
+
+    a = command(sub, cmd_adapt, help="PATERN⁺: detect novel terrain, extrapolate its preference, retrain")
+    a.add_argument("model", help="a PATERN⁻ model folder (from train)")
+    a.add_argument("--known", nargs="+", required=True, metavar="DATASET", help="the labeled datasets it knows")
+    a.add_argument("--novel", nargs="+", required=True, metavar="SOURCE",
+                   help="unlabeled datasets or recordings (ingested with the model's configuration)")
+    a.add_argument("--out", help="PATERN⁺ model folder to create")
+    a.add_argument("--dry-run", action="store_true", help="report novelty and decisions; retrain nothing")
+    a.add_argument("--report", help="also write the report as JSON here")
+    a.add_argument("--threshold", type=float, default=1.0, help="μ: extrapolation distance in Φ_pro (default 1.0)")
+    a.add_argument("--seed", type=int, default=0, help="random seed for clustering and retraining (default 0)")
+    a.add_argument("--rule", choices=("paper", "workbench"), default="workbench",
+                   help="paper: novel by (u_vis-u_pro)² alone, extrapolated within μ alone; workbench (default): "
+                        "also the Φ_vis distance, and the feature guard")
+    a.add_argument("--no-feature-guard", action="store_true",
+                   help="extrapolate within μ alone, without checking the features (the paper's rule has none)")
+    a.add_argument("--no-keep-familiar", action="store_true",
+                   help="retrain on the extrapolated novel samples only, not the new logs' familiar ones")
+    a.add_argument("--heldout", nargs="+", metavar="DATASET",
+                   help="labeled datasets adaptation never sees: both models are measured on them (needs --truth)")
+    a.add_argument("--truth", metavar="PREFS.toml",
+                   help="the true ranking of the held-out terrains (TOML, as train --preferences)")
+    output_flags(a, force="overwrite --out; write it even if nothing is novel", quiet="no progress")
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    """Train f_vis, f_pro (triplet loss), u_vis (margin ranking) and u_pro (MSE to u_vis)."""
+    from ..models.data import train_from_datasets
+    from ..models.preferences import read_preferences
+
+    prefs = read_preferences(args.preferences)
+    out = Path(args.out)
+    check_out(out, args.force)
+    if args.epochs is not None and args.epochs < 1:
+        raise WorkbenchError(f"--epochs must be at least 1, not {args.epochs}")
+    model = train_from_datasets(args.datasets, prefs, args.preferences, seed=args.seed, epochs=args.epochs,
+                                log=None if args.quiet else _log)
+    model.save(out, force=args.force)
+    if not args.quiet:
+        print(f"wrote {out}")
+        for k, v in model.meta.metrics.items():
+            print(f"  {k:<18} {v:.4f}" if isinstance(v, float) else f"  {k:<18} {v}")
+    return 0
+
+
+def cmd_adapt(args: argparse.Namespace) -> int:
+    """Find visually novel samples in new data, cluster how they feel, give each cluster the preference of the known
+    terrain it feels like (or report no_match), retrain."""
+    from ..adapt.pipeline import AdaptConfig, adapt
+    from ..adapt.report import format_report
+    from ..models.preferences import read_preferences
+
+    if not args.out and not args.dry_run:
+        raise WorkbenchError("adapt needs --out MODEL_PLUS (or --dry-run)")
+    if args.heldout and not args.truth:
+        raise WorkbenchError("--heldout needs --truth PREFS.toml, the true ranking of the held-out terrains")
+    if args.truth and not args.heldout:
+        raise WorkbenchError("--truth goes with --heldout DATASET... (the labeled data it ranks)")
+    truth = read_preferences(args.truth) if args.truth else None
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        check_out(out, args.force)
+    if args.report:
+        check_out(Path(args.report), True, file=True)
+    if not args.threshold > 0:
+        raise WorkbenchError(f"--threshold must be positive, not {args.threshold}")
+    cfg = AdaptConfig(mu=args.threshold, seed=args.seed, rule=args.rule, feature_guard=not args.no_feature_guard,
+                      keep_familiar=not args.no_keep_familiar)
+    plus, report = adapt(args.model, args.known, args.novel, cfg, log=None if args.quiet else _log,
+                         retrain=not args.dry_run,
+                         heldout=args.heldout, truth=truth)
+    print(format_report(report))
+    if args.dry_run:
+        print("dry run: decisions only, no model written")
+        return _write_report(args, report)
+    assert out is not None  # checked above: --out is required without --dry-run
+    if plus is None:
+        if not report.clusters:
+            print("nothing novel: the model already covers these logs; no model written")
+        else:
+            print("no cluster could be extrapolated; no model written")
+        if args.force:
+            from ..models import load as load_model
+
+            load_model(args.model).save(out, force=True)
+            print(f"wrote {out} (unchanged, --force)")
+    else:
+        plus.save(out, force=args.force)
+        print(f"wrote {out} (PATERN⁺)")
+    return _write_report(args, report)
+
+
+def _write_report(args: argparse.Namespace, report: AdaptReport) -> int:
+    if args.report:
+        write_text(args.report, json.dumps(to_json(report), indent=1, allow_nan=False) + "\n")
+    return 0
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr)

@@ -1,0 +1,95 @@
+"""What models are made from: labeled datasets checked against a ranking, the provenance a model records of them,
+and the checks that new data fits a model (its feature schema, patch geometry and ingest configuration)."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..config import from_dict
+from ..datasets import load
+from ..datasets.reader import Dataset
+from ..errors import WorkbenchError
+from ..hashing import sha256
+from ..ingest.config import IngestConfig
+from .meta import DatasetRef, ModelMeta
+from .model import PaternModel
+from .preferences import Preferences
+from .training import TrainConfig, TrainingData, train
+
+
+def training_data(ds: Dataset, idx: np.ndarray, labels: np.ndarray) -> TrainingData:
+    """The samples `idx` of a dataset, with their `labels` (terrain names, "" where none)."""
+    return TrainingData(np.asarray(ds.patches[idx]), ds.views[idx], ds.features[idx], labels,
+                        ds.samples["source"].to_numpy()[idx], ds.samples["time_s"].to_numpy()[idx])
+
+
+def provenance(paths: Sequence[str], ds: Dataset, preferences: Preferences, stage: str) -> ModelMeta:
+    """The metadata a model starts from: its ranking, the datasets (with their hashes) and how they were made."""
+    refs = [DatasetRef(str(p), sha256(p), int(load(p).info.n_samples)) for p in paths]
+    return ModelMeta(preferences=preferences.to_json(), feature_names=list(ds.feature_names), stage=stage,
+                     datasets=refs, feature_groups=dict(ds.info.features.groups), patch=ds.info.patch.to_dict(),
+                     ingest_config=ds.info.config)  # so that recordings given later (adapt) are ingested alike
+
+
+def labeled_data(paths: Sequence[str], prefs: Preferences, prefs_path: object) -> tuple[TrainingData, ModelMeta]:
+    """The labeled samples of the datasets at `paths`, checked against the ranking `prefs` (read from
+    `prefs_path`, named in errors), and the provenance of a PATERN⁻ model trained on them."""
+    ds = load(list(paths) if len(paths) > 1 else paths[0])
+    labels = ds.labels
+    labeled = np.array([t is not None for t in labels])
+    if not labeled.any():
+        raise WorkbenchError("no labeled samples; ingest with --terrain or --labels", ", ".join(map(str, paths)))
+    present = sorted({t for t in labels if t is not None})
+    ranked = set(prefs.terrains)
+    missing = [t for t in present if t not in ranked]
+    absent = [t for t in prefs.terrains if t not in present]
+    if missing:
+        also = f"; it ranks {', '.join(absent)}, which the data lacks (a typo?)" if absent else ""
+        raise WorkbenchError(f"the data has terrain(s) the ranking omits: {', '.join(missing)}{also}", prefs_path)
+    if absent:
+        raise WorkbenchError(f"ranks terrain(s) absent from the data: {', '.join(absent)} "
+                             f"(the data has {', '.join(present)})", prefs_path)
+    if len(present) < 2:
+        raise WorkbenchError(f"needs at least two terrains to learn from, the data has {present[0]} only",
+                             ", ".join(map(str, paths)))
+    idx = np.flatnonzero(labeled)
+    data = training_data(ds, idx, np.array([labels[i] for i in idx], dtype=object).astype(str))
+    meta = dataclasses.replace(provenance(paths, ds, prefs, "patern-"), n_unlabeled_skipped=int((~labeled).sum()))
+    return data, meta
+
+
+def train_from_datasets(paths: Sequence[str], prefs: Preferences, prefs_path: object, *, seed: int = 0,
+                        epochs: int | None = None, log: Callable[[str], None] | None = None,
+                        config: TrainConfig | None = None) -> PaternModel:
+    """PATERN⁻ trained on labeled datasets; `epochs` caps every network's epochs."""
+    data, meta = labeled_data(paths, prefs, prefs_path)
+    cfg = config or TrainConfig()
+    caps = {"epochs": epochs, "utility_epochs": min(epochs, cfg.utility_epochs)} if epochs else {}
+    cfg = dataclasses.replace(cfg, seed=seed, **caps)
+    return train(data, dataclasses.replace(meta, preferences_file=str(prefs_path)), cfg, log=log)
+
+
+def ingest_config_of(model: PaternModel) -> IngestConfig:
+    """The configuration the model's data was ingested with: new recordings are ingested the same way."""
+    raw = dict(model.meta.ingest_config or {})
+    raw.pop("workbench_version", None)
+    return from_dict(IngestConfig, raw, source="the model's ingest_config")
+
+
+def check_features(model: PaternModel, names: Sequence[str], where: object) -> None:
+    """Refuse features (of data, or of another model) other than the ones `model` was trained on."""
+    if list(names) != model.feature_names:
+        raise WorkbenchError("the model and the data have different feature schemas "
+                             f"({model.n_features} vs {len(names)} features)", where)
+
+
+def check_schema(model: PaternModel, ds: Dataset, where: object) -> None:
+    """Refuse data the model cannot read: other features, or patches of another geometry."""
+    check_features(model, ds.feature_names, where)
+    patch = model.meta.patch
+    if patch and ds.info.patch.to_dict() != patch:
+        raise WorkbenchError(f"the model and the data have different patch geometry ({patch} vs "
+                             f"{ds.info.patch.to_dict()})", where)
