@@ -63,6 +63,18 @@ def test_simulate_bad_input(tmp_path):
     assert not [p for p in os.listdir(tmp_path) if p not in ("exists.mcap", "bad.toml")], "nothing half-written"
 
 
+def test_simulate_config_errors_name_the_file_and_the_setting(tmp_path):
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text("[rig]\nwidth = 4\n")
+    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "t.mcap"), "--config", str(cfg), "--quiet"),
+                   "tiny.toml", "rig.width")
+    # A flag's bad value is the flag's, named as such, even beside a config file.
+    cfg.write_text("[rig]\nwidth = 320\nheight = 240\n")
+    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "t.mcap"), "--config", str(cfg),
+                       "--duration", "5000", "--quiet"), "--duration")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.toml"]
+
+
 def test_simulate_config_changes_camera(tmp_path):
     cfg = tmp_path / "cam.toml"
     cfg.write_text("[rig]\nwidth = 320\nheight = 240\nhfov_deg = 70.0\n[topics]\ncamera = \"/front/image/compressed\"\n")

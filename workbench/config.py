@@ -6,6 +6,7 @@ import dataclasses
 import tomllib
 import types
 import typing
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -37,13 +38,17 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise WorkbenchError(f"not valid TOML: {e}", path) from None
 
 
-def load_config(cls: type[T], path: str | Path, base: T | None = None, *, validate: bool = True) -> T:
-    """A `cls` instance from a TOML file the user named: every error names the file and the setting. With
-    `validate`, the configuration's own `validate()` runs too (leave it to the caller when flags still apply)."""
+def load_config(cls: type[T], path: str | Path, base: T | None = None, *,
+                adjust: Callable[[T], T] | None = None) -> T:
+    """A `cls` instance from a TOML file the user named, then `adjust` (the command-line flags, which win over the
+    file and are checked by the caller), then the configuration's own `validate()` if it has one: every error
+    names the file and the setting."""
     try:
         config = from_dict(cls, load_toml(path), base)
+        if adjust is not None:
+            config = adjust(config)
         check = getattr(config, "validate", None)
-        if validate and callable(check):
+        if callable(check):
             check()
         return config
     except WorkbenchError as e:

@@ -35,6 +35,8 @@ def check_out(path: str | os.PathLike, force: bool, *, file: bool = False,
             raise WorkbenchError(f"exists and is not a workbench {what}; refusing to overwrite it", path)
     if not path.parent.exists():
         raise WorkbenchError("output folder does not exist", path.parent)
+    if not os.access(path.parent, os.W_OK | os.X_OK):  # found now, not after the work (outputs land beside it)
+        raise WorkbenchError("cannot write there (permission denied)", path.parent)
 
 
 def remove(path: Path) -> None:

@@ -245,6 +245,34 @@ def imu_with_nan(at_index: int, topic: str = IMU) -> Variant:
     return Variant(fn)
 
 
+def odometry_with_nan_orientation(at_index: int, topic: str = ODOM) -> Variant:
+    """The `at_index`-th odometry message gets a NaN orientation (its position stays finite)."""
+    count = [0]
+
+    def fn(tp, mt, t, msg):
+        if tp == topic:
+            if count[0] == at_index:
+                q = dataclasses.replace(msg.pose.pose.orientation, w=float("nan"))
+                pose = dataclasses.replace(msg.pose.pose, orientation=q)
+                msg = dataclasses.replace(msg, pose=dataclasses.replace(msg.pose, pose=pose))
+            count[0] += 1
+        return [(tp, mt, t, msg)]
+    return Variant(fn)
+
+
+def empty_frames(every: int, topic: str = CAMERA) -> Variant:
+    """Every `every`-th camera frame carries no bytes at all (a driver hiccup)."""
+    count = [0]
+
+    def fn(tp, mt, t, msg):
+        if tp == topic:
+            if count[0] % every == 0:
+                msg = dataclasses.replace(msg, data=np.zeros(0, np.uint8))
+            count[0] += 1
+        return [(tp, mt, t, msg)]
+    return Variant(fn)
+
+
 def _decode_jpeg(msg) -> np.ndarray:
     img = cv2.imdecode(np.frombuffer(bytes(msg.data), np.uint8), cv2.IMREAD_COLOR)
     if img is None:

@@ -210,6 +210,12 @@ def _bad_case(name: str, tmp: Path, src: Path, work: Path, make_recording):
     if name == "no-imu":
         p = lt.drop_topic(lt.IMU)(src, tmp / "no_imu.mcap")
         return [p], ["no_imu.mcap", "imu", "topics present", lt.CAMERA]
+    if name == "no-imu-no-odometry":  # every missing role in the one line, not one per run
+        p = lt.drop_topic(lt.IMU, lt.ODOM)(src, tmp / "no_imu_odom.mcap")
+        return [p], ["no_imu_odom.mcap", "imu (", "odometry (", "topics present"]
+    if name == "nan-orientation":
+        p = lt.odometry_with_nan_orientation(50)(src, tmp / "nan_orientation.mcap")
+        return [p], ["nan_orientation.mcap", "odom", "orientations"]
     if name == "camera-sees-sky":
         p = make_recording("grass", duration=6.0, rig=CameraRig(pitch_deg=-40.0))
         return [p], [p.name, "no samples"]
@@ -231,7 +237,8 @@ def _bad_case(name: str, tmp: Path, src: Path, work: Path, make_recording):
     raise KeyError(name)
 
 
-BAD = ["empty", "random", "mcap-magic-then-garbage", "no-camera-info", "no-imu", "camera-sees-sky", "nan-imu",
+BAD = ["empty", "random", "mcap-magic-then-garbage", "no-camera-info", "no-imu", "no-imu-no-odometry",
+       "nan-orientation", "camera-sees-sky", "nan-imu",
        "terrain-and-labels", "labels-overlap", "labels-after-end", "labels-bad-header"]
 
 
@@ -259,6 +266,15 @@ def test_existing_out_without_force_is_kept(src, tmp_path):
 
 
 # ------------------------------------------------------------------------------------------ damaged logs
+
+
+def test_empty_camera_frames_are_undecodable_frames_not_a_crash(src, src_ds, work):
+    rec = derived(work, src, lt.empty_frames(every=3))
+    res = run("ingest", rec, "--out", work / "ds-empty-frames")
+    assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
+    ds = load(work / "ds-empty-frames")
+    # A third of the frames are gone: fewer valid views than the complete log, none of them from an empty frame.
+    assert 0 < ds.views.sum() < src_ds.views.sum()
 
 
 def test_truncated_mcap_ingests_its_complete_chunks_with_a_warning(src, src_ds, tmp_path):

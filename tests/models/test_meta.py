@@ -110,3 +110,39 @@ def test_to_json_is_what_save_writes(tmp_path):
     meta = ModelMeta([["a"], ["b"]], ["x"], metrics={"m": float("nan")})
     out = to_json(meta)
     assert out["metrics"] == {"m": None} and "adaptation" not in out and out["stage"] == "patern-"
+
+
+def test_nan_weights_are_refused_on_save_and_on_load(tmp_path):
+    path, model = _old_model(tmp_path)
+    with torch.no_grad():
+        model.u_vis.net[0].weight[0, 0] = float("nan")
+    with pytest.raises(WorkbenchError, match="NaN or infinite weights"):
+        model.save(tmp_path / "nan")
+    assert not (tmp_path / "nan").exists()
+    # A file written elsewhere with NaN in it: refused on load, naming the tensor.
+    from safetensors.torch import load_file, save_file
+
+    tensors = load_file(str(path / "model.safetensors"))
+    tensors["u_vis.net.0.weight"][0, 0] = float("nan")
+    save_file(tensors, str(path / "model.safetensors"))
+    with pytest.raises(WorkbenchError, match="u_vis.net.0.weight") as e:
+        load(path)
+    assert str(e.value).startswith(str(path))
+
+
+def test_a_pattern_model_without_a_ranking_is_refused(tmp_path):
+    path, _ = _old_model(tmp_path)
+    meta = json.loads((path / "model.json").read_text())
+    meta["preferences"] = []
+    (path / "model.json").write_text(json.dumps(meta))
+    with pytest.raises(WorkbenchError, match="preferences: needs `order") as e:
+        load(path)
+    assert str(e.value).startswith(str(path))
+
+
+def test_equal_weights_give_equal_bytes(tmp_path):
+    _, model = _old_model(tmp_path)
+    for k in range(3):  # safetensors' metadata map has no fixed order: one key keeps the header fixed
+        model.save(tmp_path / f"copy{k}")
+    first = (tmp_path / "copy0" / "model.safetensors").read_bytes()
+    assert all((tmp_path / f"copy{k}" / "model.safetensors").read_bytes() == first for k in (1, 2))

@@ -13,7 +13,7 @@ from ..datasets.reader import Dataset
 from ..errors import WorkbenchError
 from ..hashing import sha256
 from ..ingest.pipeline import Labels, ingest
-from ..models.data import check_schema, ingest_config_of
+from ..models.data import check_finite, check_schema, ingest_config_of
 from ..models.model import PaternModel
 from ..models.training import TrainingData
 
@@ -39,6 +39,7 @@ def load_novel(sources: list[str], model: PaternModel, tmp: Path) -> Novel:
             path = out
         ds = load_dataset(path)
         check_schema(model, ds, src)
+        check_finite(ds.features, src)
         parts.append(ds)
         digests.append(sha256(path))
         # Time ranges are per recording: a dataset of several recordings names each as SOURCE:recording.

@@ -8,6 +8,7 @@ import dataclasses
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..errors import WorkbenchError
 from ..files import check_out
@@ -67,25 +68,32 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if (fmt == "bag") != (out.suffix == ".bag") or out.suffix not in (".bag", ".mcap"):
         # Readers go by the suffix: a bag named .mcap (or the reverse) could not be read back.
         raise WorkbenchError(f"a {fmt} recording needs the suffix {'.bag' if fmt == 'bag' else '.mcap'}", out)
-    config = SimConfig(args.scenario)
+    # Flags win over the --config file, which wins over the defaults; a flag's value is checked here, so that
+    # what the configuration's own check then finds wrong came from the file.
+    if args.seed is not None and args.seed < 0:
+        raise WorkbenchError(f"--seed must be non-negative, not {args.seed}")
+    if args.duration is not None and not 0 < args.duration <= 3600:
+        raise WorkbenchError(f"--duration must be between 0 and 3600 s, not {args.duration:g}")
+    if args.jpeg_quality is not None and not 1 <= args.jpeg_quality <= 100:
+        raise WorkbenchError(f"--jpeg-quality must be 1-100, not {args.jpeg_quality}")
+
+    def with_flags(c: SimConfig) -> SimConfig:
+        overrides: dict[str, Any] = {"scenario": args.scenario, "format": fmt}
+        for flag in ("seed", "lighting", "duration"):
+            if getattr(args, flag) is not None:
+                overrides[flag] = getattr(args, flag)
+        if args.shadows:
+            overrides["shadows"] = True
+        if args.jpeg_quality is not None:
+            overrides["rig"] = dataclasses.replace(c.rig, jpeg_quality=args.jpeg_quality)
+        return dataclasses.replace(c, **overrides)
+
     if args.config:
         from ..config import load_config
 
-        config = load_config(SimConfig, args.config, config, validate=False)  # flags still apply: plan() checks
-    overrides = {"scenario": args.scenario, "format": fmt}
-    if args.seed is not None:  # flags win over the --config file, which wins over the defaults
-        overrides["seed"] = args.seed
-    if args.lighting is not None:
-        overrides["lighting"] = args.lighting
-    if args.duration is not None:
-        overrides["duration"] = args.duration
-    if args.shadows:
-        overrides["shadows"] = True
-    if args.jpeg_quality is not None:
-        if not 1 <= args.jpeg_quality <= 100:
-            raise WorkbenchError(f"--jpeg-quality must be 1-100, not {args.jpeg_quality}")
-        overrides["rig"] = dataclasses.replace(config.rig, jpeg_quality=args.jpeg_quality)
-    config = dataclasses.replace(config, **overrides)
+        config = load_config(SimConfig, args.config, SimConfig(args.scenario), adjust=with_flags)
+    else:
+        config = with_flags(SimConfig(args.scenario))
     sim = plan(config)
     bar = progress_bar(args.quiet, sim.duration, "sim s", f"simulate {config.scenario}")
 

@@ -64,8 +64,8 @@ def cmd_review(args: argparse.Namespace) -> int:
             bar.close()
     if not args.quiet:
         print(s.describe())
-        for note in s.notes:
-            print(f"  note: {note}")
+    for note in s.notes:  # even with --quiet, as ingest's warnings: a note says the log is not what it seems
+        print(f"workbench review: note: {note}", file=sys.stderr)
     if out is not None:
         print(f"open it with: {_rerun_command()} {out}")
     return 0

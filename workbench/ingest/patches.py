@@ -16,6 +16,8 @@ from .sampling import SamplePlan
 def decode_image(msg, msgtype: str) -> np.ndarray | None:
     """BGR pixels of a CompressedImage or Image message; None if undecodable."""
     data = np.frombuffer(bytes(msg.data), np.uint8)
+    if data.size == 0:  # an empty frame: cv2.imdecode refuses it with an assertion, not None
+        return None
     if msgtype.endswith("CompressedImage"):
         return cv2.imdecode(data, cv2.IMREAD_COLOR)
     h, w, step, enc = int(msg.height), int(msg.width), int(msg.step), str(msg.encoding).lower()

@@ -157,7 +157,10 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
         elif m.topic == roles.odometry:
             p, q = msg.pose.pose.position, msg.pose.pose.orientation
             body, odom_frame = body or msg.child_frame_id, odom_frame or msg.header.frame_id
-            odom.add(msg.header, m.log_time_ns, (p.x, p.y, p.z, yaw_of(quat_to_matrix(q.x, q.y, q.z, q.w))))
+            quat = np.array([q.x, q.y, q.z, q.w], float)
+            # A non-finite or zero orientation has no yaw: NaN here, refused below with the other odometry values.
+            yaw = yaw_of(quat_to_matrix(*quat)) if np.isfinite(quat).all() and np.abs(quat).sum() > 1e-9 else np.nan
+            odom.add(msg.header, m.log_time_ns, (p.x, p.y, p.z, yaw))
         elif m.topic == roles.camera:
             camera.add(msg.header, m.log_time_ns, (0.0,))
             camera_frame = camera_frame or msg.header.frame_id
@@ -191,7 +194,8 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
                              f"(first at {(imu_s.t[bad[0]] - start_ns) / 1e9:.2f} s)", rec.path)
     for name, v in (("joints", joints_s.v[:, :12]), ("odom", odom_s.v)):
         if not np.isfinite(v).all():
-            raise WorkbenchError(f"{name} topic has NaN or infinite values", rec.path)
+            what = "positions or orientations" if name == "odom" else "positions"
+            raise WorkbenchError(f"{name} topic has NaN or infinite {what}", rec.path)
     j = joints_s
     if np.isnan(j.v[:, 12:]).any():  # drivers that publish no velocities: differentiate positions
         j.v[:, 12:] = np.gradient(j.v[:, :12], j.t / 1e9, axis=0)

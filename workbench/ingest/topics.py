@@ -70,11 +70,12 @@ def resolve(rec: Recording, overrides: TopicMap) -> Roles:
             chosen[role] = name
             continue
         chosen[role] = _find(role, types, present, chosen, rec, listing)
-    found: dict[str, str] = {}
-    for role in REQUIRED:
-        if (name := chosen[role]) is None:
-            raise WorkbenchError(f"no {role} topic ({' or '.join(TYPES[role])}); topics present: {listing}", rec.path)
-        found[role] = name
+    missing = [role for role in REQUIRED if chosen[role] is None]
+    if missing:  # every one at once: a user fixes them in one go, not one run at a time
+        what = "; ".join(f"{role} ({' or '.join(TYPES[role])})" for role in missing)
+        raise WorkbenchError(f"no {what} topic{'s' if len(missing) > 1 else ''}; topics present: {listing}",
+                             rec.path)
+    found = {role: str(chosen[role]) for role in REQUIRED}
     cam = found["camera"]
     return Roles(cam, found["camera_info"], found["imu"], found["joints"], found["odometry"], chosen["feet"],
                  chosen["tf"], chosen["tf_static"], present[cam])

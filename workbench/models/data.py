@@ -21,9 +21,19 @@ from .training import TrainConfig, TrainingData, train
 
 
 def training_data(ds: Dataset, idx: np.ndarray, labels: np.ndarray) -> TrainingData:
-    """The samples `idx` of a dataset, with their `labels` (terrain names, "" where none)."""
+    """The samples `idx` of a dataset, with their `labels` (terrain names, "" where none); features that are not
+    finite are refused (ingest never writes them: the dataset was damaged or edited)."""
+    check_finite(ds.features[idx], ds.path or ", ".join(map(str, ds.paths)))
     return TrainingData(np.asarray(ds.patches[idx]), ds.views[idx], ds.features[idx], labels,
                         ds.samples["source"].to_numpy()[idx], ds.samples["time_s"].to_numpy()[idx])
+
+
+def check_finite(features: np.ndarray, where: object) -> None:
+    """Refuse NaN or ±inf features: they would train a model of NaN weights or flag nothing, silently."""
+    bad = ~np.isfinite(features).all(axis=1) if len(features) else np.zeros(0, bool)
+    if bad.any():
+        raise WorkbenchError(f"{int(bad.sum())} samples have NaN or infinite features (first: sample "
+                             f"{int(np.flatnonzero(bad)[0])}); re-ingest the recordings", where)
 
 
 def provenance(paths: Sequence[str], ds: Dataset, preferences: Preferences, stage: str) -> ModelMeta:

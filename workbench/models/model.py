@@ -99,10 +99,14 @@ class PaternModel:
         """Write `path/` atomically: a temporary folder renamed into place once complete."""
         path = Path(path)
         check_out(path, force, replaceable=lambda p: (p / META_FILE).is_file(), what="model")
+        tensors = {f"{name}.{k}": v.detach().contiguous() for name, m in self.modules().items()
+                   for k, v in m.state_dict().items()}
+        if bad := _non_finite(tensors):  # training diverged: such a model costs everything NaN
+            raise WorkbenchError(f"refusing to save a model with NaN or infinite weights ({bad})", path)
         with atomic_output(path, folder=True) as tmp:
-            tensors = {f"{name}.{k}": v.detach().contiguous() for name, m in self.modules().items()
-                       for k, v in m.state_dict().items()}
-            save_file(tensors, str(tmp / WEIGHTS_FILE), metadata={"format": "pt", "workbench": FORMAT})
+            # One metadata key: safetensors writes its metadata map in no fixed order, so two keys would make the
+            # bytes of equal weights differ between runs (model.json says what the file is).
+            save_file(tensors, str(tmp / WEIGHTS_FILE), metadata={"format": "pt"})
             os.chmod(tmp / WEIGHTS_FILE, 0o644)  # safetensors writes 0600; the model is meant to be shared
             meta = dict(to_json(self.meta), format=FORMAT, version=VERSION, architecture=asdict(self.arch),
                         n_features=self.n_features,
@@ -143,6 +147,11 @@ def load(path: str | Path) -> PaternModel:
     except (RecordError, TypeError) as e:
         raise WorkbenchError(f"{META_FILE} does not describe a model: {e}", path) from None
     mean, std = (np.asarray(norm[k], np.float32) if k in norm else None for k in ("mean", "std"))
+    if meta.preferences or meta.method != "rca":  # RCA on unlabeled data has no ranking; PATERN needs one
+        try:
+            parse(meta.preferences)
+        except WorkbenchError as e:
+            raise WorkbenchError(f"{META_FILE}: preferences: {e}", path) from None
     if not isinstance(n_features, int) or len(meta.feature_names) != n_features or any(
             v is not None and v.shape != (n_features,) for v in (mean, std)):
         raise WorkbenchError(f"{META_FILE}: feature_names and normalization must have n_features = {n_features} "
@@ -157,4 +166,11 @@ def load(path: str | Path) -> PaternModel:
     except (OSError, SafetensorError, RuntimeError, ValueError) as e:  # missing, damaged or mismatched tensors
         raise WorkbenchError(f"cannot load model ({WEIGHTS_FILE} damaged or not this model's): "
                              f"{(str(e).splitlines() or [type(e).__name__])[0]}", path) from None
+    if bad := _non_finite(tensors):
+        raise WorkbenchError(f"{WEIGHTS_FILE} holds NaN or infinite weights ({bad})", path)
     return model.eval()
+
+
+def _non_finite(tensors: dict[str, torch.Tensor]) -> str:
+    """The tensors holding NaN or ±inf, named (empty if none)."""
+    return ", ".join(k for k, v in sorted(tensors.items()) if not torch.isfinite(v).all())
