@@ -231,46 +231,38 @@ def spot_ros2_names(robot: str = "spot") -> Variant:
     return chain(prefix_joint_names(f"{robot}/"), rename_topics(mapping))
 
 
-def imu_with_nan(at_index: int, topic: str = IMU) -> Variant:
-    """The `at_index`-th message of the IMU topic gets NaN angular velocity x."""
+def edit_messages(topic: str, which: Callable[[int], bool], change: Callable[[Any], Any]) -> Variant:
+    """`change(msg)` for the k-th messages of `topic` (counted from 0) for which `which(k)` holds."""
     count = [0]
 
     def fn(tp, mt, t, msg):
         if tp == topic:
-            if count[0] == at_index:
-                w = dataclasses.replace(msg.angular_velocity, x=float("nan"))
-                msg = dataclasses.replace(msg, angular_velocity=w)
+            if which(count[0]):
+                msg = change(msg)
             count[0] += 1
         return [(tp, mt, t, msg)]
     return Variant(fn)
+
+
+def imu_with_nan(at_index: int, topic: str = IMU) -> Variant:
+    """The `at_index`-th message of the IMU topic gets NaN angular velocity x."""
+    return edit_messages(topic, lambda k: k == at_index, lambda msg: dataclasses.replace(
+        msg, angular_velocity=dataclasses.replace(msg.angular_velocity, x=float("nan"))))
 
 
 def odometry_with_nan_orientation(at_index: int, topic: str = ODOM) -> Variant:
     """The `at_index`-th odometry message gets a NaN orientation (its position stays finite)."""
-    count = [0]
-
-    def fn(tp, mt, t, msg):
-        if tp == topic:
-            if count[0] == at_index:
-                q = dataclasses.replace(msg.pose.pose.orientation, w=float("nan"))
-                pose = dataclasses.replace(msg.pose.pose, orientation=q)
-                msg = dataclasses.replace(msg, pose=dataclasses.replace(msg.pose, pose=pose))
-            count[0] += 1
-        return [(tp, mt, t, msg)]
-    return Variant(fn)
+    def change(msg):
+        q = dataclasses.replace(msg.pose.pose.orientation, w=float("nan"))
+        pose = dataclasses.replace(msg.pose.pose, orientation=q)
+        return dataclasses.replace(msg, pose=dataclasses.replace(msg.pose, pose=pose))
+    return edit_messages(topic, lambda k: k == at_index, change)
 
 
 def empty_frames(every: int, topic: str = CAMERA) -> Variant:
     """Every `every`-th camera frame carries no bytes at all (a driver hiccup)."""
-    count = [0]
-
-    def fn(tp, mt, t, msg):
-        if tp == topic:
-            if count[0] % every == 0:
-                msg = dataclasses.replace(msg, data=np.zeros(0, np.uint8))
-            count[0] += 1
-        return [(tp, mt, t, msg)]
-    return Variant(fn)
+    return edit_messages(topic, lambda k: k % every == 0,
+                         lambda msg: dataclasses.replace(msg, data=np.zeros(0, np.uint8)))
 
 
 def _decode_jpeg(msg) -> np.ndarray:
