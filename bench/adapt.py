@@ -10,7 +10,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from workbench.adapt.pipeline import AdaptConfig, adapt, format_report
+from workbench.adapt.pipeline import AdaptConfig, adapt
+from workbench.adapt.report import format_report
 from workbench.cli import main as cli
 
 ROOT = Path(__file__).resolve().parents[1] / "recordings"

@@ -12,8 +12,8 @@ import time
 from pathlib import Path
 
 from workbench.cli import main as cli
+from workbench.models.data import train_from_datasets
 from workbench.models.preferences import parse
-from workbench.models.train_cli import train_from_datasets
 
 ROOT = Path(__file__).resolve().parents[1]
 KNOWN = {"concrete": "concrete_day.mcap", "grass": "grass_day.bag", "marble_rocks": "marble_rocks_day.mcap"}

@@ -259,6 +259,16 @@ def odometry_with_nan_orientation(at_index: int, topic: str = ODOM) -> Variant:
     return edit_messages(topic, lambda k: k == at_index, change)
 
 
+def tf_with_nan_rotation(topic: str = TF_STATIC) -> Variant:
+    """The first transform of the first `topic` message gets a NaN rotation."""
+    def change(msg):
+        tf = msg.transforms[0]
+        rot = dataclasses.replace(tf.transform.rotation, w=float("nan"))
+        tf = dataclasses.replace(tf, transform=dataclasses.replace(tf.transform, rotation=rot))
+        return dataclasses.replace(msg, transforms=[tf, *msg.transforms[1:]])
+    return edit_messages(topic, lambda k: k == 0, change)
+
+
 def empty_frames(every: int, topic: str = CAMERA) -> Variant:
     """Every `every`-th camera frame carries no bytes at all (a driver hiccup)."""
     return edit_messages(topic, lambda k: k % every == 0,

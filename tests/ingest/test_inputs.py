@@ -216,6 +216,9 @@ def _bad_case(name: str, tmp: Path, src: Path, work: Path, make_recording):
     if name == "nan-orientation":
         p = lt.odometry_with_nan_orientation(50)(src, tmp / "nan_orientation.mcap")
         return [p], ["nan_orientation.mcap", "odom", "orientations"]
+    if name == "nan-tf-rotation":
+        p = lt.tf_with_nan_rotation()(src, tmp / "nan_tf.mcap")
+        return [p], ["nan_tf.mcap", lt.TF_STATIC, "rotation"]
     if name == "camera-sees-sky":
         p = make_recording("grass", duration=6.0, rig=CameraRig(pitch_deg=-40.0))
         return [p], [p.name, "no samples"]
@@ -238,7 +241,7 @@ def _bad_case(name: str, tmp: Path, src: Path, work: Path, make_recording):
 
 
 BAD = ["empty", "random", "mcap-magic-then-garbage", "no-camera-info", "no-imu", "no-imu-no-odometry",
-       "nan-orientation", "camera-sees-sky", "nan-imu",
+       "nan-orientation", "nan-tf-rotation", "camera-sees-sky", "nan-imu",
        "terrain-and-labels", "labels-overlap", "labels-after-end", "labels-bad-header"]
 
 

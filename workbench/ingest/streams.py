@@ -157,9 +157,10 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
         elif m.topic == roles.odometry:
             p, q = msg.pose.pose.position, msg.pose.pose.orientation
             body, odom_frame = body or msg.child_frame_id, odom_frame or msg.header.frame_id
-            quat = np.array([q.x, q.y, q.z, q.w], float)
-            # A non-finite or zero orientation has no yaw: NaN here, refused below with the other odometry values.
-            yaw = yaw_of(quat_to_matrix(*quat)) if np.isfinite(quat).all() and np.abs(quat).sum() > 1e-9 else np.nan
+            try:
+                yaw = yaw_of(quat_to_matrix(q.x, q.y, q.z, q.w))
+            except ValueError:  # a non-finite or zero orientation has no yaw: refused below with the other values
+                yaw = np.nan
             odom.add(msg.header, m.log_time_ns, (p.x, p.y, p.z, yaw))
         elif m.topic == roles.camera:
             camera.add(msg.header, m.log_time_ns, (0.0,))
@@ -174,8 +175,12 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
                 if m.topic == roles.tf and tf.child_frame_id == body:
                     continue  # odometry moves the body; only mounts are wanted here
                 tr, q = tf.transform.translation, tf.transform.rotation
-                static.setdefault(tf.child_frame_id, (tf.header.frame_id,
-                                  transform(quat_to_matrix(q.x, q.y, q.z, q.w), [tr.x, tr.y, tr.z])))
+                try:
+                    rot = quat_to_matrix(q.x, q.y, q.z, q.w)
+                except ValueError:
+                    raise WorkbenchError(f"{m.topic}: the transform to {tf.child_frame_id} has a NaN or zero "
+                                         "rotation", rec.path) from None
+                static.setdefault(tf.child_frame_id, (tf.header.frame_id, transform(rot, [tr.x, tr.y, tr.z])))
     notes: list[str] = []
     if bad_joints:
         notes.append(f"{roles.joints}: {bad_joints} messages lack the 12 leg joints; skipped")

@@ -23,8 +23,9 @@ from .training import TrainConfig, TrainingData, train
 def training_data(ds: Dataset, idx: np.ndarray, labels: np.ndarray) -> TrainingData:
     """The samples `idx` of a dataset, with their `labels` (terrain names, "" where none); features that are not
     finite are refused (ingest never writes them: the dataset was damaged or edited)."""
-    check_finite(ds.features[idx], ds.path or ", ".join(map(str, ds.paths)))
-    return TrainingData(np.asarray(ds.patches[idx]), ds.views[idx], ds.features[idx], labels,
+    features = ds.features[idx]
+    check_finite(features, ds.path or ", ".join(map(str, ds.paths)))
+    return TrainingData(np.asarray(ds.patches[idx]), ds.views[idx], features, labels,
                         ds.samples["source"].to_numpy()[idx], ds.samples["time_s"].to_numpy()[idx])
 
 
