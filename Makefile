@@ -37,6 +37,8 @@ bench: $(STAMP)
 	$(BIN)/python bench/costmap.py
 	$(BIN)/python bench/plan.py
 	$(BIN)/python bench/review.py
+	$(BIN)/python bench/contention.py
+	$(BIN)/python bench/determinism.py
 
 recordings: $(STAMP)
 	$(BIN)/python recordings/regenerate.py

@@ -21,8 +21,8 @@ from workbench.sim.camera import Renderer, lighting
 from workbench.sim.simulate import SimConfig, plan
 
 
-def main() -> None:
-    torch.set_num_threads(2)
+def scene():
+    """A PATERN model, one camera frame of env1 and its BEV: what the cost map of a frame is timed on."""
     torch.manual_seed(0)
     model = PaternModel(Architecture(), 210, ModelMeta([], [f"f{i}" for i in range(210)]))  # timing and equality hold for any weights
     sim = plan(SimConfig("env1", seed=0))
@@ -31,6 +31,12 @@ def main() -> None:
     proj = BevProjector(rig.camera(), planar_pose(0, 0, 0, bh) @ rig.t_body_optical(bh))
     frame = renderer.render(0, 2.0, -1.5, -0.5, 0.8)
     bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
+    return model, frame, bev, proj
+
+
+def main() -> None:
+    torch.set_num_threads(2)
+    model, frame, bev, proj = scene()
     cfg = CostMapConfig()
     frac = tile_valid_fraction(proj.valid, cfg)
     fast, ref = cost_map(model, bev, proj, cfg, frac), cost_map_per_tile(model, bev, proj, cfg)

@@ -9,14 +9,11 @@ import argparse
 import resource
 import tempfile
 import time
-from pathlib import Path
 
-from workbench.cli import main as cli
+from timing import known_datasets  # bench/timing.py: scripts here run with bench/ on the path
+
 from workbench.models.data import train_from_datasets
 from workbench.models.preferences import parse
-
-ROOT = Path(__file__).resolve().parents[1]
-KNOWN = {"concrete": "concrete_day.mcap", "grass": "grass_day.bag", "marble_rocks": "marble_rocks_day.mcap"}
 
 
 def main() -> None:
@@ -24,11 +21,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        paths = []
-        for terrain, rec in KNOWN.items():
-            out = Path(tmp) / terrain
-            cli(["ingest", str(ROOT / "recordings" / rec), "--terrain", terrain, "--out", str(out), "--quiet"])
-            paths.append(str(out))
+        paths = known_datasets(tmp)
         stamps: list[tuple[str, float]] = []
 
         def log(msg: str) -> None:

@@ -15,30 +15,42 @@ import sys
 import tempfile
 from pathlib import Path
 
+from workbench.ros.reader import open_recording
 from workbench.ros.writer import SIDECAR_SUFFIX
 
 HERE = Path(__file__).resolve().parent
 
-# name, scenario, format, lighting, duration s, seed. Known terrains get longer walks: they are the training set.
+# name, scenario, format, lighting, duration s, seed, simulator --config (a file under the repository, or None).
+# Known terrains get longer walks: they are the training set. The spot_ros2 log (raw mono8 frames, no IMU, feet
+# without terrain) is short and its camera small: raw frames hardly compress.
 SPECS = [
-    ("concrete_day.mcap", "concrete", "mcap", "day", 15, 1),
-    ("grass_day.bag", "grass", "bag", "day", 15, 2),
-    ("marble_rocks_day.mcap", "marble_rocks", "mcap-ros1", "day", 15, 3),
-    ("pebble_pavement_day.mcap", "pebble_pavement", "mcap", "day", 12, 4),
-    ("bush_day.mcap", "bush", "mcap", "day", 12, 5),
-    ("grass_night.mcap", "grass", "mcap", "night", 12, 6),
-    ("mud_day.mcap", "mud", "mcap", "day", 12, 7),
+    ("concrete_day.mcap", "concrete", "mcap", "day", 15, 1, None),
+    ("grass_day.bag", "grass", "bag", "day", 15, 2, None),
+    ("marble_rocks_day.mcap", "marble_rocks", "mcap-ros1", "day", 15, 3, None),
+    ("pebble_pavement_day.mcap", "pebble_pavement", "mcap", "day", 12, 4, None),
+    ("bush_day.mcap", "bush", "mcap", "day", 12, 5, None),
+    ("grass_night.mcap", "grass", "mcap", "night", 12, 6, None),
+    ("mud_day.mcap", "mud", "mcap", "day", 12, 7, None),
+    ("concrete_spot_ros2.mcap", "concrete", "mcap", "day", 10, 8, "examples/spot_ros2_small.toml"),
 ]
 JPEG_QUALITY = 50  # keeps the whole set under 40 MB
 
 
-def command(name: str, scenario: str, fmt: str, lighting: str, duration: float, seed: int, folder: str) -> str:
+def command(name: str, scenario: str, fmt: str, lighting: str, duration: float, seed: int, config: str | None,
+            folder: str) -> str:
+    extra = f" --config {config}" if config else ""
     return (f"workbench simulate {scenario} --out {folder}/{name} --format {fmt} --lighting {lighting} "
-            f"--duration {duration} --seed {seed} --jpeg-quality {JPEG_QUALITY} --quiet --force")
+            f"--duration {duration} --seed {seed} --jpeg-quality {JPEG_QUALITY}{extra} --quiet --force")
 
 
 def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _profile(path: Path) -> str:
+    """The recording profile the simulator wrote into the log's metadata."""
+    with open_recording(path) as rec:
+        return rec.metadata["workbench.simulation"]["profile"]
 
 
 def run(cmd: str, cwd: Path) -> None:
@@ -70,7 +82,7 @@ def main() -> int:
         path = HERE / spec[0]
         entries.append({"file": spec[0], "sha256": sha256(path), "size_bytes": path.stat().st_size,
                         "scenario": spec[1], "format": spec[2], "lighting": spec[3], "duration_s": spec[4],
-                        "seed": spec[5], "command": cmd})
+                        "seed": spec[5], "profile": _profile(path), "command": cmd})
         side = path.with_name(path.name + SIDECAR_SUFFIX)
         if side.exists():  # bags carry their metadata beside them
             entries[-1]["sidecar"] = {"file": side.name, "sha256": sha256(side)}

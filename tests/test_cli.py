@@ -126,3 +126,33 @@ def test_inspect_truncated_reports_what_it_read(make_recording, tmp_path):
     assert res.returncode != 0
     assert "/vectornav/IMU" in res.stdout, "what could be read is shown"
     assert "truncated" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_damaged_dataset_refused_by_info_and_train(tmp_path):
+    """A flipped byte in samples.parquet fails every load; one in patches.npy fails `info --verify` and `train`
+    (which hashes every file), each as one line naming the file."""
+    from tests.datasets.conftest import make_content, write
+
+    ds = write(tmp_path / "ds", make_content(unlabeled=False))
+    prefs = tmp_path / "prefs.toml"
+    prefs.write_text('order = ["concrete", "gravel", "grass"]\n')
+    patches, samples = ds / "patches.npy", ds / "samples.parquet"
+    good = {p: p.read_bytes() for p in (patches, samples)}
+    res = run("info", ds)
+    assert res.returncode == 0 and "size of patches.npy match info.json" in res.stdout, res.stderr
+
+    def flip(path):
+        data = bytearray(good[path])
+        data[len(data) // 2] ^= 0xFF
+        path.write_bytes(bytes(data))
+
+    flip(patches)
+    assert run("info", ds).returncode == 0  # its size is right, and plain info does not read the patches
+    one_line_error(run("info", ds, "--verify"), f"{patches}: sha256 differs from info.json")
+    train = ("train", ds, "--preferences", prefs, "--out", tmp_path / "m", "--quiet")
+    one_line_error(run(*train), f"{patches}: sha256 differs from info.json")
+    patches.write_bytes(good[patches])
+    flip(samples)
+    for argv in (("info", ds), train, (*train, "--no-verify")):
+        one_line_error(run(*argv), f"{samples}: sha256 differs from info.json")
+    assert not (tmp_path / "m").exists()

@@ -8,9 +8,11 @@ import shlex
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 
 from workbench.cli import main
 from workbench.ros.reader import open_recording
+from workbench.ros.writer import CHUNK_BYTES
 
 ROOT = Path(__file__).resolve().parents[1] / "recordings"
 MANIFEST = json.loads((ROOT / "manifest.json").read_text())
@@ -29,12 +31,29 @@ def test_manifest_matches_files_and_size_budget():
         rec = open_recording(path)
         meta = rec.metadata["workbench.simulation"]
         assert meta["scenario"] == entry["scenario"] and meta["seed"] == str(entry["seed"])
+        assert meta["profile"] == entry["profile"]
         assert abs(float(meta["duration_s"]) - entry["duration_s"]) < 0.01
     assert total <= 40e6
     scenes = {(e["scenario"], e["lighting"]) for e in MANIFEST["recordings"]}
     assert {("concrete", "day"), ("grass", "day"), ("marble_rocks", "day"), ("pebble_pavement", "day"),
             ("grass", "night"), ("mud", "day")} <= scenes
     assert {"mcap", "bag"} <= {e["format"] for e in MANIFEST["recordings"]}
+    assert {"paper", "spot_ros2"} <= {e["profile"] for e in MANIFEST["recordings"]}
+
+
+@pytest.mark.parametrize("entry", [e for e in MANIFEST["recordings"] if e["file"].endswith(".mcap")],
+                         ids=lambda e: e["file"])
+def test_mcap_chunks_are_a_recorders_size(entry):
+    """Chunks of CHUNK_BYTES (ros2 bag record's), so that a truncated log keeps all but a couple of seconds."""
+    with open(ROOT / entry["file"], "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    biggest = 400_000  # a message: the largest camera frame of the sample logs, with room
+    assert all(c.uncompressed_size <= CHUNK_BYTES + biggest for c in chunks)
+    assert len(chunks) >= entry["size_bytes"] / (CHUNK_BYTES + biggest)
+    spans = [(c.message_end_time - c.message_start_time) / 1e9 for c in chunks]
+    assert max(spans) < 3.5, spans
 
 
 def test_regenerating_a_recording_gives_the_same_bytes(tmp_path):

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
+
+import pytest
 
 
 def test_sigterm_during_simulate_leaves_nothing(tmp_path):
@@ -22,3 +26,61 @@ def test_sigterm_during_simulate_leaves_nothing(tmp_path):
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert err.strip().splitlines() == ["workbench simulate: terminated"], err
     assert list(tmp_path.iterdir()) == []  # neither the recording nor its partial file
+
+
+# Four shards of 3+ s each on two workers: a command that waited for its workers (the queued shards too) would
+# take 6+ s to stop; one that stops them takes well under a second.
+LONG_S = 40.0
+STOPPED_WITHIN_S = 2.5
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # the process ended while we looked
+            continue
+        if int(fields[1]) == pid:
+            kids.append(int(stat.parent.name))
+    return kids
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"  # a zombie has ended; only its exit status waits to be collected
+
+
+def _ingest_with_two_workers(tmp_path, logs):
+    out = tmp_path / "DS"
+    proc = subprocess.Popen([sys.executable, "-m", "workbench", "ingest", *map(str, logs), "--terrain", "concrete",
+                             "--out", str(out), "--jobs", "2", "--quiet"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(_children(proc.pid)) < 2 or not any(p.name.startswith(".DS.shards-") for p in tmp_path.iterdir()):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "the workers never started"
+        time.sleep(0.05)
+    time.sleep(0.5)  # both workers are reading their logs
+    return proc, _children(proc.pid)
+
+
+@pytest.mark.parametrize("how", ["sigterm", "ctrl-c"])
+def test_stopping_a_parallel_ingest_stops_its_workers(tmp_path, make_recording, how):
+    logs = [make_recording("concrete", duration=LONG_S, seed=s) for s in (1, 2)] * 2
+    proc, workers = _ingest_with_two_workers(tmp_path, logs)
+    t0 = time.monotonic()
+    if how == "sigterm":
+        proc.send_signal(signal.SIGTERM)
+    else:  # a terminal sends SIGINT to the whole foreground process group, workers included
+        os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - t0 < STOPPED_WITHIN_S, "the command waited for its workers' shards"
+    code, word = (128 + signal.SIGTERM, "terminated") if how == "sigterm" else (130, "interrupted")
+    assert proc.returncode == code, err
+    assert err.strip().splitlines() == [f"workbench ingest: {word}"], err  # no worker tracebacks
+    assert [pid for pid in workers if _running(pid)] == []
+    assert list(tmp_path.iterdir()) == []  # neither the dataset nor the workers' shards

@@ -4,6 +4,7 @@ for an operator, a fresh log of a known terrain is not novel, and the retrained 
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -152,3 +153,16 @@ def test_empty_novel_set_and_other_geometry(trained_model, known_datasets, tmp_p
     one_line_error(run("adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel", str(coarse),
                        "--out", str(out)), "patch geometry")
     assert not out.exists()
+
+
+def test_damaged_known_patches_refused(trained_model, known_datasets, novel_sources, tmp_path):
+    """adapt retrains on every known patch, so it hashes patches.npy against info.json before it starts."""
+    known = tmp_path / "known"
+    shutil.copytree(known_datasets[0], known)
+    data = bytearray((known / "patches.npy").read_bytes())
+    data[-1] ^= 0xFF
+    (known / "patches.npy").write_bytes(bytes(data))
+    argv = ["adapt", str(trained_model), "--known", str(known), *map(str, known_datasets[1:]), "--novel",
+            str(novel_sources["pebble_pavement"]), "--out", str(tmp_path / "plus"), "--quiet"]
+    one_line_error(run(*argv), f"{known / 'patches.npy'}: sha256 differs from info.json")
+    assert not (tmp_path / "plus").exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -61,6 +62,14 @@ def write(out: Path, c: Content, order=None, force: bool = False) -> Path:
         w.set_rows(c.rows)
         for i in (order if order is not None else range(n)):
             w.set_patches(i, c.patches[i], c.valid[i])
+    return out
+
+
+def drop_checksums(out: Path) -> Path:
+    """Make `out` look like a dataset written before info.json recorded its files' sizes and hashes."""
+    info = json.loads((out / "info.json").read_text())
+    del info["checksums"]
+    (out / "info.json").write_text(json.dumps(info, indent=1, sort_keys=True) + "\n")
     return out
 
 

@@ -10,7 +10,7 @@ import pytest
 from workbench.datasets import FORMAT_VERSION, describe, format_describe, load
 from workbench.errors import WorkbenchError
 
-from .conftest import make_content, write
+from .conftest import drop_checksums, make_content, write
 
 
 def test_describe(tmp_path, content):
@@ -92,6 +92,9 @@ def test_patches_disagree_with_n_samples(tmp_path, content):
     out = write(tmp_path / "ds", content)
     np.save(out / "patches.npy", np.zeros((19, 3, 64, 64, 3), np.uint8))
     msg = _error(out)
+    assert str(out / "patches.npy") in msg and "info.json records" in msg  # its size, first
+    drop_checksums(out)  # the shape is checked as well (and is all an older dataset is checked by)
+    msg = _error(out)
     assert str(out / "patches.npy") in msg and "(20, 3, 64, 64, 3)" in msg
 
 
@@ -107,6 +110,7 @@ def test_missing_patches_and_pickles(tmp_path, content):
 def test_row_count_mismatch(tmp_path, content):
     out = write(tmp_path / "ds", content)
     _edit_info(out, n_samples=21)
+    drop_checksums(out)
     np.save(out / "patches.npy", np.zeros((21, 3, 64, 64, 3), np.uint8))
     msg = _error(out)
     assert str(out / "samples.parquet") in msg and "20 rows" in msg

@@ -32,7 +32,7 @@ def test_a_deployment_is_a_recording_of_the_walk_driven(env2, tmp_path):
     sim = env2.sim
     trial = run_trial(env2.course, None, seed=11)
     out = record(env2, trial, seed=11, loop=LoopConfig(), out=tmp_path / "deployment.mcap")
-    topics = sim.config.topics
+    topics = sim.config.recorded_topics()
     with open_recording(out) as rec:
         counts = {t.name: t.count for t in rec.topics}
         odom = [(m.log_time_ns, m.msg.pose.pose.position.x, m.msg.pose.pose.position.y)

@@ -108,11 +108,38 @@ def rewrite(src: str | os.PathLike, dst: str | os.PathLike, fn: RewriteFn | None
             put(fn(topic, msgtype, t, msg))
         if flush is not None:
             put(flush())
-        for name, data in metadata_of(src).items():
-            w.add_metadata(name, data)
-        for a in _attachments_of(src):
-            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, bytes(a.data))
-        w.finish()
+        _finish_copy(src, w)
+    return dst
+
+
+def _finish_copy(src: str | os.PathLike, w: Writer) -> None:
+    """Metadata and attachments of `src` into `w`, and the file finished."""
+    for name, data in metadata_of(src).items():
+        w.add_metadata(name, data)
+    for a in _attachments_of(src):
+        w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, bytes(a.data))
+    w.finish()
+
+
+def garble(src: str | os.PathLike, dst: str | os.PathLike, topic: str, which: Callable[[int], bool]) -> Path:
+    """The same log, but the k-th messages of `topic` for which `which(k)` holds carry two bytes that do not
+    decode as their type (a writer's or a disk's fault, inside a chunk whose CRC is right)."""
+    dst = Path(dst)
+    with open(src, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    with open(dst, "wb") as f:
+        w = Writer(f, chunk_size=1024 * 1024, compression=CompressionType.ZSTD)
+        w.start(profile="ros2", library="workbench-tests-logtools")
+        schemas = {sid: w.register_schema(s.name, s.encoding, s.data) for sid, s in summary.schemas.items()}
+        channels = {c.topic: w.register_channel(c.topic, c.message_encoding, schemas[c.schema_id])
+                    for c in summary.channels.values()}
+        k = 0
+        for t, _type, _enc, log_time, publish_time, data in iter_raw(src):
+            if t == topic:
+                data, k = (b"\x00\x01" if which(k) else data), k + 1
+            w.add_message(channels[t], log_time=log_time, publish_time=publish_time, data=data)
+        _finish_copy(src, w)
     return dst
 
 
@@ -412,3 +439,85 @@ def zero_header_stamps(topic: str) -> Variant:
             msg = dataclasses.replace(msg, header=dataclasses.replace(msg.header, stamp=stamp))
         return [(tp, mt, t, msg)]
     return Variant(fn)
+
+
+def log_time_outlier(topic: str, at_index: int, shift_ns: int) -> Variant:
+    """The `at_index`-th message of `topic` is logged `shift_ns` later (its header stamp unchanged): one absurd
+    log time, as a recorder whose clock jumped writes it."""
+    count = [0]
+
+    def fn(tp, mt, t, msg):
+        if tp == topic:
+            count[0] += 1
+            if count[0] - 1 == at_index:
+                t += shift_ns
+        return [(tp, mt, t, msg)]
+    return Variant(fn)
+
+
+# --------------------------------------------------------------------------------------------------- damage
+# Byte-level damage of MCAP files and ROS1 bags, located through the real libraries' own readers.
+
+
+def flip_byte(src: str | os.PathLike, dst: str | os.PathLike, offset: int) -> Path:
+    """A copy of `src` with the byte at `offset` inverted."""
+    data = bytearray(Path(src).read_bytes())
+    data[offset] ^= 0xFF
+    Path(dst).write_bytes(bytes(data))
+    return Path(dst)
+
+
+def mcap_chunks(src: str | os.PathLike) -> list[Any]:
+    """The chunk indexes of an MCAP's summary, in file order (chunk_start_offset, chunk_length, times...)."""
+    with open(src, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    return sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+
+
+def edit_statistics(src: str | os.PathLike, dst: str | os.PathLike, topic: str, add: int, fix_crc: bool) -> Path:
+    """A copy of `src` whose Statistics record counts `add` more messages on `topic` (and in all), as an edited
+    summary would; with `fix_crc` the footer's summary CRC is recomputed so that only a cross-check finds it."""
+    import struct
+    import zlib
+
+    data = bytearray(Path(src).read_bytes())
+    footer = len(data) - 8 - 29  # the Footer record: opcode, length, summary_start, summary_offset_start, crc
+    (summary_start,) = struct.unpack_from("<Q", data, footer + 9)
+    with open(src, "rb") as f:
+        summary = make_reader(f).get_summary()
+    [cid] = [c.id for c in summary.channels.values() if c.topic == topic]
+    pos = summary_start
+    while data[pos] != 0x0B:  # Statistics
+        pos += 9 + struct.unpack_from("<Q", data, pos + 1)[0]
+    body = pos + 9
+    struct.pack_into("<Q", data, body, struct.unpack_from("<Q", data, body)[0] + add)  # message_count
+    entries = body + 8 + 2 + 4 * 4 + 8 + 8 + 4  # past the counts, times and the map's byte length
+    while struct.unpack_from("<H", data, entries)[0] != cid:
+        entries += 10
+    struct.pack_into("<Q", data, entries + 2, struct.unpack_from("<Q", data, entries + 2)[0] + add)
+    if fix_crc:
+        struct.pack_into("<I", data, footer + 25, zlib.crc32(bytes(data[summary_start: footer + 25])))
+    Path(dst).write_bytes(bytes(data))
+    return Path(dst)
+
+
+def rebag(src: str | os.PathLike, dst: str | os.PathLike, compression: str = "none",
+          chunk_threshold: int = 64 * 1024) -> Path:
+    """The same ROS1 bag rewritten by rosbags with `compression` (none, bz2, lz4) and chunks of about
+    `chunk_threshold` bytes, so that a cut copy keeps several complete chunks."""
+    from rosbags.rosbag1 import Reader
+    from rosbags.rosbag1 import Writer as Bag1Writer
+
+    writer = Bag1Writer(Path(dst))
+    if compression != "none":
+        writer.set_compression(Bag1Writer.CompressionFormat[compression.upper()])
+    writer.chunk_threshold = chunk_threshold
+    writer.open()
+    with Reader(Path(src)) as reader:
+        conns = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data, md5sum=c.digest,
+                                             latching=getattr(c.ext, "latching", None)) for c in reader.connections}
+        for conn, t, raw in reader.messages():
+            writer.write(conns[conn.id], t, raw)
+    writer.close()
+    return Path(dst)

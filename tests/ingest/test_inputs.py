@@ -6,6 +6,7 @@ Every input derives from a short simulated recording through `logtools` (mcap + 
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -136,6 +137,17 @@ def test_feet_without_terrain_ingest_without_feet_features(src, src_ds, work, pa
     assert any("feet" in w for w in ds.info.sources[0].warnings), ds.info.sources[0].warnings
 
 
+def test_log_without_imu_ingests_without_inertial_features(src, src_ds, work):
+    ds = load(ingest(derived(work, src, lt.drop_topic(lt.IMU)), work / "ds-noimu"))
+    assert ds.info.features.groups == {"inertial": False, "joints": True, "feet": True}
+    assert not any(n.startswith("inertial.") for n in ds.feature_names)
+    assert len(ds) == len(src_ds)
+    keep = [src_ds.feature_names.index(n) for n in ds.feature_names]
+    np.testing.assert_allclose(ds.features, src_ds.features[:, keep], atol=1e-6)
+    np.testing.assert_array_equal(np.asarray(ds.patches), np.asarray(src_ds.patches))
+    assert any(w == "inertial features absent: no sensor_msgs/Imu topic" for w in ds.info.sources[0].warnings)
+
+
 def test_log_without_feet_topic_ingests_without_feet_features(src, src_ds, work):
     ds = load(ingest(derived(work, src, lt.drop_topic(lt.FEET)), work / "ds-nofeet"))
     assert ds.info.features.groups["feet"] is False
@@ -207,12 +219,15 @@ def _bad_case(name: str, tmp: Path, src: Path, work: Path, make_recording):
     if name == "no-camera-info":
         p = lt.drop_topic(lt.CAMERA_INFO)(src, tmp / "no_info.mcap")
         return [p], ["no_info.mcap", "camera_info", "topics present", lt.CAMERA, lt.IMU, lt.ODOM]
-    if name == "no-imu":
-        p = lt.drop_topic(lt.IMU)(src, tmp / "no_imu.mcap")
-        return [p], ["no_imu.mcap", "imu", "topics present", lt.CAMERA]
+    if name == "no-imu-no-joints":  # no proprioception at all: joints stay required, the absent IMU is said too
+        p = lt.drop_topic(lt.IMU, lt.JOINTS)(src, tmp / "no_imu_joints.mcap")
+        return [p], ["no_imu_joints.mcap", "no joints (", "optional imu (", "topics present", lt.CAMERA]
+    if name == "no-imu-unusable-joints":  # a joints topic without the 12 leg joints is no proprioception either
+        p = lt.chain(lt.drop_topic(lt.IMU), lt.prefix_joint_names("arm_"))(src, tmp / "no_imu_arm.mcap")
+        return [p], ["no_imu_arm.mcap", "joints topic has 0 usable messages"]
     if name == "no-imu-no-odometry":  # every missing role in the one line, not one per run
         p = lt.drop_topic(lt.IMU, lt.ODOM)(src, tmp / "no_imu_odom.mcap")
-        return [p], ["no_imu_odom.mcap", "imu (", "odometry (", "topics present"]
+        return [p], ["no_imu_odom.mcap", "optional imu (", "odometry (", "topics present"]
     if name == "nan-orientation":
         p = lt.odometry_with_nan_orientation(50)(src, tmp / "nan_orientation.mcap")
         return [p], ["nan_orientation.mcap", "odom", "orientations"]
@@ -240,7 +255,8 @@ def _bad_case(name: str, tmp: Path, src: Path, work: Path, make_recording):
     raise KeyError(name)
 
 
-BAD = ["empty", "random", "mcap-magic-then-garbage", "no-camera-info", "no-imu", "no-imu-no-odometry",
+BAD = ["empty", "random", "mcap-magic-then-garbage", "no-camera-info", "no-imu-no-joints", "no-imu-unusable-joints",
+       "no-imu-no-odometry",
        "nan-orientation", "nan-tf-rotation", "camera-sees-sky", "nan-imu",
        "terrain-and-labels", "labels-overlap", "labels-after-end", "labels-bad-header"]
 
@@ -278,6 +294,16 @@ def test_empty_camera_frames_are_undecodable_frames_not_a_crash(src, src_ds, wor
     ds = load(work / "ds-empty-frames")
     # A third of the frames are gone: fewer valid views than the complete log, none of them from an empty frame.
     assert 0 < ds.views.sum() < src_ds.views.sum()
+
+
+def test_messages_that_do_not_decode_are_skipped_and_recorded_in_the_dataset(src, src_ds, work):
+    rec = lt.garble(src, work / "garbled.mcap", lt.IMU, lambda k: k in (400, 401))
+    res = run("ingest", rec, "--out", work / "ds-garbled")
+    assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
+    [source] = json.loads((work / "ds-garbled" / "info.json").read_text())["sources"]
+    assert any(w.startswith(f"damaged: 2 messages on {lt.IMU} do not decode") for w in source["warnings"]), source
+    ds = load(work / "ds-garbled")
+    assert 0 < len(ds) <= len(src_ds)  # two IMU messages lost: at most the windows that span them are dropped
 
 
 def test_truncated_mcap_ingests_its_complete_chunks_with_a_warning(src, src_ds, tmp_path):

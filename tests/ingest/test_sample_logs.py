@@ -21,6 +21,8 @@ EXPECTED = {
     "bush_day.mcap": (None, 84, "bc5b9037c082a470144cfc3d918cf46f5f9b13fb7215f4e21c85452040b9599f"),
     "grass_night.mcap": (None, 112, "26be72e6963d8b1c7d3c0e8ba981b69b9319daa8d4056313e09870b4c35d9154"),
     "mud_day.mcap": (None, 43, "309f0604a91b4a86ac82ab4055598ad0d59b5dfc38b61b25e71d2c11369b8cbc"),
+    # spot_ros2 profile: no IMU, raw mono8 frames, feet without terrain (joint features only)
+    "concrete_spot_ros2.mcap": ("concrete", 27, "81027c21fb1e40db14202100a3a6e59cdfe7b25eda0e49b8cfa635349832272e"),
 }
 
 

@@ -68,6 +68,21 @@ def test_same_seed_same_weights(known_datasets, prefs_file, tmp_path):
     assert not all(np.array_equal(a[k], c[k]) for k in a)
 
 
+def test_same_seed_same_bytes_two_trainings_at_a_time(known_datasets, prefs_file, tmp_path):
+    # Two trainings at once share the cores: the bits must not depend on how the threads were scheduled.
+    def start(name: str) -> subprocess.Popen:
+        return subprocess.Popen([sys.executable, "-m", "workbench", "train", *map(str, known_datasets),
+                                 "--preferences", str(prefs_file), "--out", str(tmp_path / name), "--epochs", "3",
+                                 "--seed", "3", "--quiet"], stderr=subprocess.PIPE, text=True)
+
+    for pair in (("a", "b"), ("c", "d")):
+        procs = [start(name) for name in pair]
+        for proc in procs:
+            assert proc.wait(timeout=300) == 0, proc.communicate()[1]
+    weights = {(tmp_path / n / "model.safetensors").read_bytes() for n in "abcd"}
+    assert len(weights) == 1
+
+
 def test_info_describes_the_model(trained_model):
     res = subprocess.run([sys.executable, "-m", "workbench", "info", str(trained_model), "--json"],
                          capture_output=True, text=True, timeout=120)

@@ -61,7 +61,7 @@ def test_a_bug_while_scanning_an_mcap_is_not_reported_as_truncation(cut_mcap, mo
 
 @pytest.mark.parametrize("exc", [TypeError, AttributeError])
 def test_a_bug_while_reading_the_summary_does_not_fall_back_to_a_scan(recordings, monkeypatch, exc):  # noqa: F811
-    monkeypatch.setattr(mcap_reader, "indexed_stats", _raise(exc))
+    monkeypatch.setattr(mcap_reader, "read_index", _raise(exc))
     with pytest.raises(exc, match="a bug in the reading code"):
         open_recording(recordings["mcap"])
 

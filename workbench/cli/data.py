@@ -12,6 +12,7 @@ from typing import Any
 
 from ..errors import WorkbenchError
 from ..files import check_out
+from ..ros.topics import PROFILES
 from .common import command, output_flags, progress_bar
 
 
@@ -22,12 +23,17 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--list", action="store_true", help="list the scenarios and exit")
     s.add_argument("--format", choices=("mcap", "mcap-ros1", "bag"),
                    help="mcap: ROS2 CDR (default); mcap-ros1: ROS1 profile; bag: ROS1 bag (default for .bag)")
+    s.add_argument("--profile", choices=tuple(PROFILES),
+                   help="what is recorded and how it is named: paper (ROS1 Spot driver, VectorNav IMU, JPEG camera; "
+                        "default) or spot_ros2 (/spot/ topics, raw mono8 camera, feet without terrain, no IMU; "
+                        "mcap only)")
     s.add_argument("--duration", type=float, help="seconds to record (default: the scenario's)")
     s.add_argument("--seed", type=int, help="random seed (default 0)")
     s.add_argument("--lighting", choices=("day", "overcast", "night"), help="default: day")
     s.add_argument("--shadows", action="store_true", help="cast tree shadows over the ground")
     s.add_argument("--jpeg-quality", type=int, help="JPEG quality of camera frames (default 70)")
-    s.add_argument("--config", help="TOML file overriding simulator settings (tables rig, robot, rates, topics)")
+    s.add_argument("--config", help="TOML file overriding simulator settings (profile, tables rig, robot, rates, "
+                                    "topics)")
     output_flags(s, force="overwrite --out if it exists", quiet="no progress bar or summary")
 
     i = command(sub, cmd_inspect, help="summarise a recording: format, duration, topics, rates, metadata")
@@ -48,6 +54,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     n = command(sub, cmd_info, help="describe a dataset or a model")
     n.add_argument("path", help="a dataset or model folder")
     n.add_argument("--json", action="store_true", help="print JSON")
+    n.add_argument("--verify", action="store_true",
+                   help="for a dataset, also hash patches.npy against info.json (every load checks the sizes and the "
+                        "other files' hashes)")
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -79,7 +88,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     def with_flags(c: SimConfig) -> SimConfig:
         overrides: dict[str, Any] = {"scenario": args.scenario, "format": fmt}
-        for flag in ("seed", "lighting", "duration"):
+        for flag in ("seed", "lighting", "duration", "profile"):
             if getattr(args, flag) is not None:
                 overrides[flag] = getattr(args, flag)
         if args.shadows:
@@ -115,6 +124,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def cmd_inspect(args: argparse.Namespace) -> int:
     """Summarise a recording like `mcap info` / `ros2 bag info`."""
     from ..ros.inspect import format_inspect, format_summary, inspect_recording
+    from ..ros.recording import is_damage
 
     infos = [inspect_recording(path) for path in args.recordings]
     if args.json:
@@ -127,8 +137,9 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     for info in infos:
         for w in info["warnings"]:
             print(f"workbench inspect: warning: {info['path']}: {w}", file=sys.stderr)
-            # A damaged recording is shown as far as it could be read; the exit status says it is damaged.
-            damaged |= w.startswith("truncated")
+            # A damaged recording is shown as far as it could be read (truncated, chunks lost, a summary that
+            # disagrees with the file); the exit status says it is damaged.
+            damaged |= is_damage(w)
     return 1 if damaged else 0
 
 
@@ -217,6 +228,9 @@ def cmd_info(args: argparse.Namespace) -> int:
     from ..datasets import load
     from ..datasets.describe import describe, format_describe
 
-    d = describe(load(args.path))
+    d = describe(load(args.path, verify=args.verify))
     print(json.dumps(d, indent=2, default=str) if args.json else format_describe(d))
+    if args.verify and not d["checked"]:
+        print(f"workbench info: warning: {args.path}: info.json records no checksums (an older dataset); nothing to "
+              "verify against", file=sys.stderr)
     return 0

@@ -25,6 +25,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--epochs", type=int, help="cap on every network's epochs (default: early stopping within 40 per "
                                              "encoder and 150 per utility; a low cap leaves the utilities unfit)")
     t.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    t.add_argument("--no-verify", action="store_true",
+                   help="do not hash the datasets' patches.npy against info.json (for a big dataset you trust; "
+                        "sizes and the other files' hashes are still checked)")
     output_flags(t, force="overwrite --out if it exists", quiet="no per-epoch progress or summary")
 
     a = command(sub, cmd_adapt, help="PATERN⁺: detect novel terrain, extrapolate its preference, retrain")
@@ -48,11 +51,15 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                    help="labeled datasets adaptation never sees: both models are measured on them (needs --truth)")
     a.add_argument("--truth", metavar="PREFS.toml",
                    help="the true ranking of the held-out terrains (TOML, as train --preferences)")
+    a.add_argument("--no-verify", action="store_true",
+                   help="do not hash the datasets' patches.npy against info.json (for a big dataset you trust; "
+                        "sizes and the other files' hashes are still checked)")
     output_flags(a, force="overwrite --out; write it even if nothing is novel", quiet="no progress")
 
 
 def cmd_train(args: argparse.Namespace) -> int:
     """Train f_vis, f_pro (triplet loss), u_vis (margin ranking) and u_pro (MSE to u_vis)."""
+    from ..datasets.checksums import full_verification
     from ..models.data import train_from_datasets
     from ..models.preferences import read_preferences
 
@@ -61,8 +68,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     check_out(out, args.force)
     if args.epochs is not None and args.epochs < 1:
         raise WorkbenchError(f"--epochs must be at least 1, not {args.epochs}")
-    model = train_from_datasets(args.datasets, prefs, args.preferences, seed=args.seed, epochs=args.epochs,
-                                log=None if args.quiet else _log)
+    with full_verification(not args.no_verify):  # every file of every dataset hashed (once) before it is trained on
+        model = train_from_datasets(args.datasets, prefs, args.preferences, seed=args.seed, epochs=args.epochs,
+                                    log=None if args.quiet else _log)
     model.save(out, force=args.force)
     if not args.quiet:
         print(f"wrote {out}")
@@ -76,6 +84,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
     terrain it feels like (or report no_match), retrain."""
     from ..adapt.pipeline import AdaptConfig, adapt
     from ..adapt.report import format_report
+    from ..datasets.checksums import full_verification
     from ..models.preferences import read_preferences
 
     if not args.out and not args.dry_run:
@@ -94,9 +103,10 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         raise WorkbenchError(f"--threshold must be positive, not {args.threshold}")
     cfg = AdaptConfig(mu=args.threshold, seed=args.seed, rule=args.rule, feature_guard=not args.no_feature_guard,
                       keep_familiar=not args.no_keep_familiar)
-    plus, report = adapt(args.model, args.known, args.novel, cfg, log=None if args.quiet else _log,
-                         retrain=not args.dry_run,
-                         heldout=args.heldout, truth=truth)
+    with full_verification(not args.no_verify):
+        plus, report = adapt(args.model, args.known, args.novel, cfg, log=None if args.quiet else _log,
+                             retrain=not args.dry_run,
+                             heldout=args.heldout, truth=truth)
     print(format_report(report))
     if args.dry_run:
         print("dry run: decisions only, no model written")

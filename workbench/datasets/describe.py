@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 from .info import SourceInfo
@@ -27,6 +28,8 @@ def describe(ds: Dataset) -> dict[str, Any]:
         # Counted from the labels rather than copied from info.json, so it describes what was loaded.
         "per_terrain": counts_to_json(per_terrain_counts(ds.labels)),
         "duration_s": _total_duration(info.sources),
+        # file -> "sha256" (size and hash matched info.json on load) or "size" (size only); {}: none recorded
+        "checked": dict(ds.checked),
         "sources": [{"path": s.path, "sha256": s.sha256, "format": s.format, "duration_s": s.duration_s,
                      "n_samples": s.n_samples, "dropped": dict(s.dropped), "warnings": list(s.warnings)}
                     for s in info.sources],
@@ -49,6 +52,7 @@ def format_describe(d: dict[str, Any]) -> str:
         f"patches   {patch['size_px']} px at {patch['px_per_m']:g} px/m ({patch['footprint_m']:.3f} m)",
         f"features  {d['n_features']} ({used}{'; no ' + missing if missing else ''})",
         f"terrain   {terr}",
+        f"checksums {_checked(d['checked'])}",
     ]
     if d["sources"]:
         lines.append("sources")
@@ -58,6 +62,17 @@ def format_describe(d: dict[str, Any]) -> str:
                      + (f"  dropped: {dropped}" if dropped else ""))
         lines += [f"       warning: {w}" for w in s["warnings"]]
     return "\n".join(lines)
+
+
+def _checked(checked: dict[str, str]) -> str:
+    if not checked:
+        return "none recorded (an older dataset): files checked against info.json's shapes only"
+    hashed = list(dict.fromkeys(Path(f).name for f, how in checked.items() if how == "sha256"))
+    sized = list(dict.fromkeys(Path(f).name for f, how in checked.items() if how != "sha256"))
+    if not sized:
+        return "sha256 and size of every file match info.json"
+    return (f"sha256 of {', '.join(hashed)} and size of {', '.join(sized)} match info.json "
+            f"(--verify hashes {', '.join(sized)} too)")
 
 
 def _total_duration(sources: list[SourceInfo]) -> float | None:

@@ -9,10 +9,13 @@ from typing import Any
 
 from .. import __version__
 from ..errors import WorkbenchError
+from .checksums import validate_checksums
 from .stats import NULL_KEY
 
 FORMAT_NAME = "workbench-dataset"
-FORMAT_VERSION = 1  # bump when a reader of the old version would misread a new dataset
+# Bump when a reader of the old version would misread a new dataset. Not bumped for `checksums` (added later,
+# optional): a version-1 reader ignores the key and reads the dataset correctly, and datasets without it load.
+FORMAT_VERSION = 1
 INFO_FILE = "info.json"
 FILES = {"samples": "samples.parquet", "patches": "patches.npy", "views": "views.npy"}
 CHANNELS = 3  # patches are RGB
@@ -64,11 +67,15 @@ class DatasetInfo:
     sources: list[SourceInfo]  # recordings, indexed by the samples' `source` column
     tool: dict[str, str] = field(default_factory=lambda: {"name": "workbench", "version": __version__})  # writer
     files: dict[str, str] = field(default_factory=lambda: dict(FILES))  # role -> file name in the dataset dir
+    # role -> {"size_bytes", "sha256"} of its file, as written; None in datasets written before they were recorded
+    checksums: dict[str, dict[str, Any]] | None = None
     format: str = FORMAT_NAME  # always "workbench-dataset"
     version: int = FORMAT_VERSION  # on-disk format version
 
     def to_dict(self) -> dict[str, Any]:
+        checksums = {} if self.checksums is None else {"checksums": {r: dict(c) for r, c in self.checksums.items()}}
         return {
+            **checksums,
             "format": self.format,
             "version": self.version,
             "tool": dict(self.tool),
@@ -141,6 +148,7 @@ class DatasetInfo:
             per_terrain={str(k): int(n) for k, n in per_terrain.items()},
             sources=[v.source(s, i) for i, s in enumerate(v.key(data, "sources", list))],
             files={role: files[role] for role in FILES},
+            checksums=validate_checksums(data.get("checksums"), FILES, path),
         )
 
 

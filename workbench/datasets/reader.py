@@ -1,10 +1,11 @@
-"""Load one dataset (patches memory-mapped) or several concatenated, validating every file against info.json."""
+"""Load one dataset (patches memory-mapped) or several concatenated, validating every file against info.json
+(its sizes and hashes, see checksums.py, and its contents)."""
 
 from __future__ import annotations
 
 import os
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import WorkbenchError
+from .checksums import check_files
 from .info import CHANNELS, DatasetInfo, check_compatible, combine, read_info
 
 # samples.parquet columns besides `features`, in file order, with their Arrow types.
@@ -43,6 +45,9 @@ class Dataset:
     features: np.ndarray  # float32 [N, F] proprioceptive features
     patches: np.ndarray  # uint8 [N, V, S, S, 3] RGB patches; a read-only memmap for a single dataset
     views: np.ndarray  # bool [N, V]: which views of each sample hold a real patch
+    # file path -> "sha256" (its size and hash matched info.json on load) or "size" (its size only); empty for a
+    # dataset whose info.json records no checksums
+    checked: dict[str, str] = field(default_factory=dict)
 
     @property
     def path(self) -> Path | None:
@@ -72,16 +77,19 @@ class Dataset:
                 f"n_features={len(self.info.features.names)}, terrains={self.terrains})")
 
 
-def load(path: str | os.PathLike | Iterable[str | os.PathLike]) -> Dataset:
-    """Load a dataset directory, or several concatenated in order (sources and their indices offset)."""
+def load(path: str | os.PathLike | Iterable[str | os.PathLike], verify: bool | None = None) -> Dataset:
+    """Load a dataset directory, or several concatenated in order (sources and their indices offset).
+
+    Every file's size and the sha256 of samples.parquet and views.npy are checked against info.json; `verify=True`
+    hashes patches.npy too (one pass over it; None: as the ambient `full_verification()` says)."""
     if isinstance(path, (str, os.PathLike)):
-        return _load_one(Path(path))
+        return _load_one(Path(path), verify)
     paths = [Path(p) for p in path]
     if not paths:
         raise WorkbenchError("no dataset given")
     if len(paths) == 1:
-        return _load_one(paths[0])
-    return concatenate([_load_one(p) for p in paths])
+        return _load_one(paths[0], verify)
+    return concatenate([_load_one(p, verify) for p in paths])
 
 
 def concatenate(parts: list[Dataset]) -> Dataset:
@@ -95,6 +103,7 @@ def concatenate(parts: list[Dataset]) -> Dataset:
         features=features,
         patches=np.concatenate([d.patches for d in parts]),
         views=np.concatenate([d.views for d in parts]),
+        checked={k: v for d in parts for k, v in d.checked.items()},
     )
 
 
@@ -134,13 +143,15 @@ def _name(d: Dataset) -> object:
     return d.path if d.path is not None else ", ".join(str(p) for p in d.paths)
 
 
-def _load_one(path: Path) -> Dataset:
+def _load_one(path: Path, verify: bool | None = None) -> Dataset:
     info = read_info(path)
+    checked = check_files(path, info.files, info.checksums, verify)  # first, so that damage is named as such
     n, v, s = info.n_samples, info.n_views, info.patch.size_px
     samples, features = _read_samples(path / info.files["samples"], info)
     patches = _read_npy(path / info.files["patches"], np.uint8, (n, v, s, s, CHANNELS), mmap=True)
     views = _read_npy(path / info.files["views"], np.bool_, (n, v), mmap=False)
-    return Dataset(paths=[path], info=info, samples=samples, features=features, patches=patches, views=views)
+    return Dataset(paths=[path], info=info, samples=samples, features=features, patches=patches, views=views,
+                   checked=checked)
 
 
 def _read_samples(path: Path, info: DatasetInfo) -> tuple[pd.DataFrame, np.ndarray]:

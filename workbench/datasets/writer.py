@@ -16,6 +16,7 @@ import pyarrow.parquet as pq
 
 from ..errors import WorkbenchError
 from ..files import check_out, install, partial_path, remove
+from .checksums import record_files
 from .info import CHANNELS, FILES, INFO_FILE, DatasetInfo, FeatureInfo, PatchInfo, SourceInfo, combine
 from .reader import SAMPLE_COLUMNS, _load_one, check_all, concat_rows, sample_schema
 from .stats import counts_to_json, per_terrain_counts
@@ -189,7 +190,7 @@ class DatasetWriter:
         labels = self._rows.column("terrain").to_pylist()
         return DatasetInfo(n_samples=self.n_samples, n_views=self.n_views, patch=self.patch, features=self.features,
                            config=self.config, per_terrain=counts_to_json(per_terrain_counts(labels)),
-                           sources=self._sources)
+                           sources=self._sources, checksums=record_files(self._tmp, FILES))
 
     def _install(self) -> None:
         # Checked again at the end: another process may have put something at `out` during the work.
@@ -220,10 +221,11 @@ class DatasetWriter:
 
 
 def merge(inputs: Sequence[str | os.PathLike], out: str | os.PathLike, force: bool = False) -> Path:
-    """Concatenate datasets in order into one at `out` (sources renumbered), copying patches in bounded chunks."""
+    """Concatenate datasets in order into one at `out` (sources renumbered), copying patches in bounded chunks.
+    Every input file is hashed first, so that damage in one is not copied under fresh checksums."""
     if not inputs:
         raise WorkbenchError("merge needs at least one dataset")
-    parts = [_load_one(Path(p)) for p in inputs]
+    parts = [_load_one(Path(p), verify=True) for p in inputs]
     check_all(parts)
     info = combine([d.info for d in parts])
     samples, features = concat_rows(parts)

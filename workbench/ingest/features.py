@@ -24,7 +24,8 @@ class FeatureConfig:
     stats: tuple[str, ...] = ("mean", "std")  # statistics of centre and spread per channel
 
 
-# Channel groups and names, in vector order. Feet are optional: ROS2 Spot drivers publish no terrain state.
+# Channel groups and names, in vector order. Inertial and feet are optional: a plain spot_ros2 robot has no IMU,
+# and ROS2 Spot drivers publish no terrain state.
 INERTIAL = ("ang_vel_x", "ang_vel_y", "lin_acc_z")
 JOINTS = tuple(f"{leg}_{j}_{q}" for q in ("pos", "vel")
                for leg in ("front_left", "front_right", "rear_left", "rear_right") for j in ("hip_x", "hip_y", "knee"))
@@ -65,12 +66,12 @@ def channel_features(x: np.ndarray, rate: float, bands: tuple[float, ...], stats
     return feats.reshape(*feats.shape[:-2], -1)
 
 
-def window_features(inertial: np.ndarray, joints: np.ndarray, feet: np.ndarray | None,
+def window_features(inertial: np.ndarray | None, joints: np.ndarray, feet: np.ndarray | None,
                     cfg: FeatureConfig) -> np.ndarray:
-    """Feature vectors of windows: inertial (..., n_i, 3) at the inertial rate, joints (..., n_s, 24) and
-    feet (..., n_s, 6) or None at the slow rate; batches of windows go through in one call."""
-    parts = [channel_features(inertial, cfg.inertial_rate_hz, cfg.inertial_bands, cfg.stats),
-             channel_features(joints, cfg.slow_rate_hz, cfg.slow_bands, cfg.stats)]
-    if feet is not None:
-        parts.append(channel_features(feet, cfg.slow_rate_hz, cfg.slow_bands, cfg.stats))
+    """Feature vectors of windows: inertial (..., n_i, 3) or None at the inertial rate, joints (..., n_s, 24)
+    and feet (..., n_s, 6) or None at the slow rate (a group given as None is left out of the vector); batches of
+    windows go through in one call."""
+    groups = ((inertial, cfg.inertial_rate_hz, cfg.inertial_bands), (joints, cfg.slow_rate_hz, cfg.slow_bands),
+              (feet, cfg.slow_rate_hz, cfg.slow_bands))
+    parts = [channel_features(x, rate, bands, cfg.stats) for x, rate, bands in groups if x is not None]
     return np.concatenate(parts, -1).astype(np.float32)

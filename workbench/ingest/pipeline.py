@@ -6,7 +6,6 @@ import dataclasses
 import shutil
 import tempfile
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from ..datasets.stats import per_terrain_counts
 from ..errors import WorkbenchError
 from ..hashing import sha256
 from ..ros.reader import open_recording
+from ..workers import process_pool
 from . import labels as labelling
 from .calibration import calibrate
 from .config import IngestConfig
@@ -50,7 +50,7 @@ def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: 
     """Write the one-recording dataset of `path` to `out`; `progress(stage, fraction)` as it goes."""
     path = Path(path)
     with open_recording(path) as rec:  # a bag holds its files open until closed
-        notes = list(rec.warnings)
+        notes: list[str] = []  # the recording's own warnings go first, once both passes have added theirs
         roles = resolve(rec, config.topics)
         streams = read_streams(rec, roles)
         notes += streams.notes
@@ -70,8 +70,7 @@ def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: 
                                  f"({why})", path)
         time_s = (plan.t - streams.start_ns) / 1e9
         terrain = labelling.assign(time_s, labels.terrain, list(labels.ranges) if labels.ranges is not None else None)
-        if streams.feet_missing:
-            notes.append(f"feet features absent: {streams.feet_missing}")
+        notes += [f"{group} features absent: {why}" for group, why in streams.absent.items()]
         n, v = plan.frames.shape
         patch = PatchInfo(size_px=config.sampling.patch_px, px_per_m=config.sampling.px_per_m)
         with DatasetWriter(out, n, v, names, groups, _config_dict(config), patch=patch) as writer:
@@ -80,6 +79,7 @@ def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: 
                                   (lambda k: progress("patches", 0.4 + 0.6 * k / n)) if progress else None)
             if bad:
                 notes.append(f"{roles.camera}: {bad} frames could not be decoded; their views are marked invalid")
+            notes = [*rec.warnings, *notes]  # reading messages adds what it finds (a message that does not decode)
             writer.set_rows({
                 "id": [f"{source_label}:{i}" for i in range(n)], "source": np.zeros(n, np.int32), "time_s": time_s,
                 "stamp_ns": plan.t, "x": plan.x, "y": plan.y, "yaw": plan.yaw, "speed": plan.speed, "terrain": terrain,
@@ -127,7 +127,7 @@ def ingest(paths: list[str | Path], out: str | Path, config: IngestConfig, label
                 if on_shard:
                     on_shard(reports[-1])
         else:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            with process_pool(jobs) as pool:
                 for i, rep in enumerate(pool.map(_shard_job, tasks)):
                     reports.append(rep)
                     if on_shard:

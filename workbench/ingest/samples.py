@@ -21,7 +21,7 @@ class UsableSamples:
     plan: SamplePlan  # only the usable poses
     features: np.ndarray  # (N, F) raw proprioceptive features
     feature_names: list[str]
-    groups: dict[str, bool]  # feature group → present (feet are absent from drivers without terrain state)
+    groups: dict[str, bool]  # feature group → present (inertial absent without an IMU, feet without terrain state)
     dropped: dict[str, int]  # poses left out, by reason
 
     def __len__(self) -> int:
@@ -36,7 +36,7 @@ def usable_samples(streams: Streams, calib: Calibration, config: IngestConfig) -
         dropped[k] = dropped.get(k, 0) + v
     keep = np.flatnonzero(usable)
     plan = dataclasses.replace(plan, **{f.name: getattr(plan, f.name)[keep] for f in dataclasses.fields(plan)})
-    groups = {g: (g != "feet" or streams.feet is not None) for g in GROUPS}
+    groups = {g: g not in streams.absent for g in GROUPS}
     names = feature_names(config.features, tuple(g for g, on in groups.items() if on))
     assert not len(keep) or len(names) == feats.shape[1]
     return UsableSamples(plan, feats[keep], names, groups, dropped)

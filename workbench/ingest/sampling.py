@@ -71,7 +71,7 @@ def plan_samples(streams: Streams, calib: Calibration, cfg: SamplingConfig, gaps
 
     # Every frame's ground -> image homography, from the odometry pose at its capture time.
     cam_t = streams.camera_t
-    frame_ok = gap_mask(odom.t, cam_t, 0.0, 0.0, gaps.odometry_s)
+    frame_ok = gap_mask(odom.t, cam_t, 0.0, 0.0, gaps.odometry_s) & ~streams.camera_duplicate
     fx, fy, fz, fyaw = pose_at(odom, cam_t)
     g = np.stack([ground_to_image(calib.camera, planar_pose(px, py, pyaw, pz - ground_z) @ calib.t_body_cam)
                   for px, py, pz, pyaw in zip(fx, fy, fz, fyaw)]) if len(cam_t) else np.zeros((0, 3, 3))

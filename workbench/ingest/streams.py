@@ -37,12 +37,13 @@ class CameraInfo:
 
 @dataclass
 class Streams:
-    imu: Series  # ang_vel x, y; lin_acc z
+    imu: Series | None  # ang_vel x, y; lin_acc z (None: the log has no IMU)
     joints: Series  # 12 positions then 12 velocities, canonical order
     feet: Series | None  # penetration mean per foot (4), contact fraction, slip speed
     odom: Series  # x, y, z, yaw (unwrapped)
     camera_t: np.ndarray  # capture time of every camera frame, sorted (ns)
     camera_log_order: np.ndarray  # index into log order of each time-sorted camera frame
+    camera_duplicate: np.ndarray  # True for a frame whose stamp an earlier one in the log has: dropped, never a view
     camera_frame: str
     camera_info: CameraInfo
     body_frame: str
@@ -50,7 +51,7 @@ class Streams:
     static_tf: dict[str, tuple[str, np.ndarray]]  # child -> (parent, 4x4 parent_T_child)
     start_ns: int
     end_ns: int
-    feet_missing: str | None = None  # why the feet group is absent
+    absent: dict[str, str] = field(default_factory=dict)  # feature group (inertial, feet) -> why it is absent
     notes: list[str] = field(default_factory=list)  # warnings for the report
 
 
@@ -88,27 +89,26 @@ class _Collector:
     def __len__(self) -> int:
         return len(self.t) + sum(len(b) for b in self._t_blocks)
 
-    def series(self, notes: list[str], width: int, dedupe: bool = True) -> Series:
-        """Sorted by stamp; `dedupe=False` keeps the log order and every message, noting what is wrong."""
+    def series(self, notes: list[str], width: int) -> Series:
+        """Sorted by stamp, duplicates dropped (the first in log order kept), noting what was wrong."""
+        t, log_index, duplicate = self.sorted_index(notes)
+        v = np.concatenate(self._v_blocks) if self._v_blocks else np.zeros((0, width))
+        return Series(t[~duplicate], v.reshape(-1, width)[log_index[~duplicate]])
+
+    def sorted_index(self, notes: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(every stamp, sorted; the log-order index of each; True where a stamp repeats the one before it, which
+        is dropped: of equal stamps the first in log order is kept), noting what was wrong."""
         self._pack()
         t = np.concatenate(self._t_blocks) if self._t_blocks else np.zeros(0, np.int64)
-        v = np.concatenate(self._v_blocks) if self._v_blocks else np.zeros((0, width))
-        v = v.reshape(len(t), width)
         if self.log_fallback:
             notes.append(f"{self.name}: {self.log_fallback} messages without header stamps; used their log times")
-        order = np.argsort(t, kind="stable")
+        order = np.argsort(t, kind="stable")  # stable: of equal stamps, the first in log order comes first
         if np.any(np.diff(order) < 0):
             notes.append(f"{self.name}: {int(np.sum(np.diff(t) < 0))} messages out of order; sorted by stamp")
-        if not dedupe:
-            dup = int(np.sum(np.diff(np.sort(t)) == 0))
-            if dup:
-                notes.append(f"{self.name}: {dup} duplicate stamps")
-            return Series(t, v)
-        t, v = t[order], v[order]
-        keep = np.concatenate([[True], np.diff(t) > 0]) if len(t) else np.zeros(0, bool)
-        if not keep.all():
-            notes.append(f"{self.name}: {int((~keep).sum())} duplicate stamps dropped")
-        return Series(t[keep], v[keep])
+        duplicate = np.concatenate([[False], np.diff(t[order]) == 0]) if len(t) else np.zeros(0, bool)
+        if duplicate.any():
+            notes.append(f"{self.name}: {int(duplicate.sum())} duplicate stamps dropped")
+        return t[order], order, duplicate
 
 
 def _joint_index(names) -> np.ndarray:
@@ -120,7 +120,8 @@ def _joint_index(names) -> np.ndarray:
 
 
 def read_streams(rec: Recording, roles: Roles) -> Streams:
-    imu, joints, feet, odom = (_Collector(n) for n in (roles.imu, roles.joints, roles.feet or "feet", roles.odometry))
+    imu, feet = _Collector(roles.imu or "imu"), _Collector(roles.feet or "feet")
+    joints, odom = _Collector(roles.joints), _Collector(roles.odometry)
     camera = _Collector(roles.camera)
     camera_frame, info = None, None
     static: dict[str, tuple[str, np.ndarray]] = {}
@@ -186,14 +187,15 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
         notes.append(f"{roles.joints}: {bad_joints} messages lack the 12 leg joints; skipped")
     if info is None or info.k[0, 0] <= 0:
         raise WorkbenchError(f"{roles.camera_info} carries no usable intrinsics", rec.path)
-    imu_s, joints_s, odom_s = imu.series(notes, 3), joints.series(notes, 24), odom.series(notes, 4)
+    joints_s, odom_s = joints.series(notes, 24), odom.series(notes, 4)
+    imu_s = imu.series(notes, 3) if roles.imu else None
     feet_s = feet.series(notes, 6) if len(feet) else None
     for name, s in (("imu", imu_s), ("joints", joints_s), ("odom", odom_s), ("feet", feet_s)):
         if s is not None and len(s.t) < 2:
             raise WorkbenchError(f"{name} topic has {len(s.t)} usable messages; cannot ingest", rec.path)
     start_ns, end_ns = rec.start_ns, rec.end_ns
     assert start_ns is not None and end_ns is not None  # the recording has messages: those just read
-    if not np.isfinite(imu_s.v).all():
+    if imu_s is not None and not np.isfinite(imu_s.v).all():
         bad = np.flatnonzero(~np.isfinite(imu_s.v).all(1))
         raise WorkbenchError(f"{roles.imu} has NaN or infinite values in {len(bad)} messages "
                              f"(first at {(imu_s.t[bad[0]] - start_ns) / 1e9:.2f} s)", rec.path)
@@ -205,9 +207,11 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
     if np.isnan(j.v[:, 12:]).any():  # drivers that publish no velocities: differentiate positions
         j.v[:, 12:] = np.gradient(j.v[:, :12], j.t / 1e9, axis=0)
     odom_s.v[:, 3] = np.unwrap(odom_s.v[:, 3])
-    # Frames keep their log-order index (the second pass finds them by it), so they are sorted, not deduplicated.
-    cam_t = camera.series(notes, 1, dedupe=False).t
-    order = np.argsort(cam_t, kind="stable")
-    return Streams(imu_s, j, feet_s, odom_s, cam_t[order], order, camera_frame or info.frame_id, info,
-                   body or "body", odom_frame or "odom", static, int(start_ns), int(end_ns),
-                   feet_missing if feet_s is None else None, notes)
+    # Every frame keeps its place and log-order index (the second pass and the review find frames by it);
+    # duplicates are dropped by being marked, so that sampling never takes one as a view.
+    cam_t, cam_log_index, cam_duplicate = camera.sorted_index(notes)
+    absent = {"inertial": "no sensor_msgs/Imu topic"} if imu_s is None else {}
+    if feet_s is None:
+        absent["feet"] = feet_missing or f"{roles.feet}: no usable messages"
+    return Streams(imu_s, j, feet_s, odom_s, cam_t, cam_log_index, cam_duplicate, camera_frame or info.frame_id,
+                   info, body or "body", odom_frame or "odom", static, int(start_ns), int(end_ns), absent, notes)

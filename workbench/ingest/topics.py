@@ -20,7 +20,10 @@ TYPES = {
     "tf": ("tf2_msgs/msg/TFMessage",),
     "tf_static": ("tf2_msgs/msg/TFMessage",),
 }
-REQUIRED = ("camera", "camera_info", "imu", "joints", "odometry")
+REQUIRED = ("camera", "camera_info", "joints", "odometry")
+# Optional proprioception: without it the dataset says the feature group is absent (plain spot_ros2 has no IMU,
+# and its FootState no terrain estimate).
+OPTIONAL_PROPRIO = ("imu", "feet")
 
 # Known names, most specific first: what `workbench simulate` and the paper's robot write, the ROS1 Spot
 # driver, and spot_ros2 (whose topics live under /<spot_name>/).
@@ -42,9 +45,9 @@ DEFAULTS = {
 class Roles:
     camera: str
     camera_info: str
-    imu: str
     joints: str
     odometry: str
+    imu: str | None
     feet: str | None
     tf: str | None
     tf_static: str | None
@@ -73,11 +76,13 @@ def resolve(rec: Recording, overrides: TopicMap) -> Roles:
     missing = [role for role in REQUIRED if chosen[role] is None]
     if missing:  # every one at once: a user fixes them in one go, not one run at a time
         what = "; ".join(f"{role} ({' or '.join(TYPES[role])})" for role in missing)
-        raise WorkbenchError(f"no {what} topic{'s' if len(missing) > 1 else ''}; topics present: {listing}",
+        absent = [f"{role} ({TYPES[role][0]})" for role in OPTIONAL_PROPRIO if chosen[role] is None]
+        nor = f" (nor the optional {', '.join(absent)})" if absent else ""
+        raise WorkbenchError(f"no {what} topic{'s' if len(missing) > 1 else ''}{nor}; topics present: {listing}",
                              rec.path)
     found = {role: str(chosen[role]) for role in REQUIRED}
     cam = found["camera"]
-    return Roles(cam, found["camera_info"], found["imu"], found["joints"], found["odometry"], chosen["feet"],
+    return Roles(cam, found["camera_info"], found["joints"], found["odometry"], chosen["imu"], chosen["feet"],
                  chosen["tf"], chosen["tf_static"], present[cam])
 
 

@@ -34,10 +34,9 @@ def proprio_features(streams: Streams, t: np.ndarray, cfg: FeatureConfig, gaps: 
     w = cfg.window_s
     ok = np.ones(len(t), bool)
     dropped: dict[str, int] = {}
-    checks = [("imu", streams.imu, gaps.imu_s), ("joints", streams.joints, gaps.slow_s)]
-    if streams.feet is not None:
-        checks.append(("feet", streams.feet, gaps.slow_s))
-    for name, s, max_gap in checks:
+    checks = [("imu", streams.imu, gaps.imu_s), ("joints", streams.joints, gaps.slow_s),
+              ("feet", streams.feet, gaps.slow_s)]
+    for name, s, max_gap in ((n, s, g) for n, s, g in checks if s is not None):
         early = (t - w * 1e9 < s.t[0]) & ok
         if early.any():
             dropped[f"less than {w:g} s of {name} history"] = int(early.sum())
@@ -46,14 +45,14 @@ def proprio_features(streams: Streams, t: np.ndarray, cfg: FeatureConfig, gaps: 
         if bad.any():
             dropped[f"gap in {name}"] = int(bad.sum())
             ok &= ~bad
-    imu = _band_limited(streams.imu, cfg.inertial_rate_hz)
+    imu = _band_limited(streams.imu, cfg.inertial_rate_hz) if streams.imu is not None else None
     joint_s = _band_limited(streams.joints, cfg.slow_rate_hz)
     feet_s = _band_limited(streams.feet, cfg.slow_rate_hz) if streams.feet is not None else None
     n_features = None
     out = []
     for b in range(0, len(t), BATCH):
         tb = t[b : b + BATCH]
-        inertial = _resample(imu, tb, w, cfg.inertial_rate_hz)
+        inertial = _resample(imu, tb, w, cfg.inertial_rate_hz) if imu is not None else None
         joints = _resample(joint_s, tb, w, cfg.slow_rate_hz)
         feet = _resample(feet_s, tb, w, cfg.slow_rate_hz) if feet_s is not None else None
         f = window_features(inertial, joints, feet, cfg)

@@ -91,10 +91,26 @@ def ingest_config_of(model: PaternModel) -> IngestConfig:
 
 
 def check_features(model: PaternModel, names: Sequence[str], where: object) -> None:
-    """Refuse features (of data, or of another model) other than the ones `model` was trained on."""
+    """Refuse features (of data, or of another model) other than the ones `model` was trained on, naming the
+    feature groups one side lacks (data from a log without an IMU has no inertial group)."""
     if list(names) != model.feature_names:
+        ours, theirs = _groups(model.feature_names), _groups(names)
+        lacks = [g for g in ours if g not in theirs]
+        extra = [g for g in theirs if g not in ours]
+        why = ([f"the data lacks the {_listed(lacks)} the model was trained with"] if lacks else []) + (
+            [f"the model was trained without the {_listed(extra)}"] if extra else [])
         raise WorkbenchError("the model and the data have different feature schemas "
-                             f"({model.n_features} vs {len(names)} features)", where)
+                             f"({model.n_features} vs {len(names)} features{': ' if why else ''}{'; '.join(why)})",
+                             where)
+
+
+def _groups(names: Sequence[str]) -> list[str]:
+    """The feature groups of `names` (`inertial.ang_vel_x.mean` is in group inertial), in vector order."""
+    return list(dict.fromkeys(n.split(".", 1)[0] for n in names))
+
+
+def _listed(groups: list[str]) -> str:
+    return f"{', '.join(groups)} feature group{'s' if len(groups) > 1 else ''}"
 
 
 def check_schema(model: PaternModel, ds: Dataset, where: object) -> None:

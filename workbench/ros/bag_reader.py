@@ -11,13 +11,16 @@ from contextlib import closing
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from ruamel.yaml import YAML
 
 from ..errors import WorkbenchError
-from .mcap_reader import indexed_stats
-from .recording import Message, Recording, TopicStats, add_stats, one_line
+from .bag_scan import ScanSource, bag_typestore, lost_warnings, recovery_warning, scan_bag, scan_stats
+from .mcap_index import indexed_stats
+from .recording import READ_ERRORS, Message, Recording, TopicStats, add_stats, one_line
+from .timespan import clip_outliers
 from .typestore import typestore
 from .writer import sidecar_path
 
@@ -102,7 +105,12 @@ def _mistyped(info: dict[str, Any]) -> str | None:
 def open_rosbags(path: Path, fmt: str, storage: str | None, extras: Extras, info: dict | None = None) -> Recording:
     default = typestore(2)
     reader = AnyReader([path], default_typestore=default)
-    reader.open()
+    try:
+        reader.open()
+    except READ_ERRORS as exc:
+        if fmt != "bag":
+            raise
+        return _recovered(path, extras, exc)  # rosbags reads a ROS1 bag only through its index
     try:
         # AnyReader falls back to the default typestore only when *no* connection carries a definition,
         # so types missing from a partly described bag (spot_msgs, say) are added here
@@ -122,6 +130,31 @@ def open_rosbags(path: Path, fmt: str, storage: str | None, extras: Extras, info
     except BaseException:
         reader.close()
         raise
+
+
+def _recovered(path: Path, extras: Extras, why: BaseException) -> Recording:
+    """A ROS1 bag whose index rosbags could not read, from a scan of its records; `why` is raised where the scan
+    recovers no message either."""
+    try:
+        scan = scan_bag(path)
+    except (ValueError, OSError):
+        raise why from None
+    if not any(e.conn in scan.connections for e in scan.entries):
+        if scan.truncated:
+            raise WorkbenchError("truncated before the end of its first chunk: no message to recover", path)
+        raise why
+    stats = scan_stats(scan)
+    by_topic: dict[str, list[int]] = {}
+    for e in scan.entries:
+        if (conn := scan.connections.get(e.conn)) is not None:
+            by_topic.setdefault(conn.topic, []).append(e.time)
+    metadata, attachments, side_warnings = extras
+    warnings = [*side_warnings, recovery_warning(scan, path.stat().st_size, why)]
+    warnings += clip_outliers(stats, {topic: np.array(t, np.int64) for topic, t in by_topic.items()})
+    origin = min((s.first_ns for s in stats.values() if s.first_ns is not None), default=None)
+    warnings += lost_warnings(scan, origin)
+    store = bag_typestore(list(scan.connections.values()), typestore(2))
+    return Recording(path, "bag", "ros1", None, stats, metadata, attachments, warnings, ScanSource(path, scan, store))
 
 
 Times = list[tuple[str, int | None, int | None]]  # (topic, first, last) log times

@@ -1,22 +1,38 @@
 """MCAP files of either profile, decoded with mcap_ros2 / mcap_ros1: statistics from the summary when it is
-whole, else from one pass over the records that stops quietly where a damaged or truncated file goes bad."""
+whole and agrees with the file (mcap_index.py checks it), else from one pass over the records that stops where a
+truncated file ends. Chunks that fail their CRC or do not decompress are skipped with a warning, and so are
+messages that do not decode; what the rest of the file holds is still read."""
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import IO, Any, NamedTuple
 
+import numpy as np
+from mcap.exceptions import EndOfFile
 from mcap.reader import make_reader
-from mcap.records import Attachment, Channel, Chunk, ChunkIndex, Header, MessageIndex, Metadata, Schema
+from mcap.records import Attachment, Channel, Chunk, Header, MessageIndex, Metadata, Schema
 from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap.summary import Summary
-from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from ..errors import WorkbenchError
+from .mcap_index import (
+    MAGIC_SIZE,
+    ChunkEntry,
+    chunk_problem,
+    index_stats,
+    read_chunk,
+    read_index,
+    statistics_disagreement,
+    summary_crc_ok,
+    verify_chunks,
+)
 from .recording import READ_ERRORS, SCHEMA_ERRORS, Message, Recording, TopicStats, add_stats, one_line, ros2_name
+from .ros1_decoder import Ros1DecoderFactory
+from .timespan import clip_outliers
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -25,66 +41,69 @@ def _type_of(schema: Schema | None) -> str:
     return ros2_name(schema.name) if schema else ""
 
 
-def _edge(f: IO[bytes], chunks: list[ChunkIndex], cid: int, last: bool) -> int | None:
-    """A channel's first (or last) log time from message indexes; chunks may overlap in time, so reading
-    goes on while the next chunk could still hold an earlier (later) message."""
-    best = None
-    for c in sorted(chunks, key=lambda c: -c.message_end_time if last else c.message_start_time):
-        if best is not None and (c.message_end_time <= best if last else c.message_start_time >= best):
-            break
-        f.seek(c.message_index_offsets[cid])
-        index = next(StreamReader(f, skip_magic=True).records)
-        if not isinstance(index, MessageIndex):
-            raise ValueError(f"no message index at byte {c.message_index_offsets[cid]}")
-        times = [t for t, _ in index.records] + ([best] if best is not None else [])
-        best = (max if last else min)(times, default=None)
-    return best
+def _lost_chunk(chunk_start: int, chunk_end: int, origin: int | None, offset: int, problem: str, n: int) -> str:
+    span = (f"{(chunk_start - origin) / 1e9:.2f}-{(chunk_end - origin) / 1e9:.2f} s from the log's start"
+            if origin is not None else f"log times {chunk_start}-{chunk_end} ns")
+    return f"damaged: the chunk at byte {offset} ({span}) {problem}; its {n} messages are skipped"
 
 
-def indexed_stats(f: IO[bytes], summary: Summary | None) -> dict[str, TopicStats] | None:
-    """Per-topic statistics from the summary and a few message indexes; None when the summary cannot tell
-    (no statistics, unchunked or unindexed messages), so the file must be scanned."""
-    if summary is None or summary.statistics is None:
-        return None
-    stats: dict[str, TopicStats] = {}
-    for cid, channel in summary.channels.items():
-        count = summary.statistics.channel_message_counts.get(cid, 0)
-        chunks = [c for c in summary.chunk_indexes if cid in c.message_index_offsets]
-        if count and not chunks:
-            return None
-        add_stats(stats, channel.topic, TopicStats(_type_of(summary.schemas.get(channel.schema_id)), count,
-                                                   _edge(f, chunks, cid, last=False), _edge(f, chunks, cid, last=True)))
-    return stats
+class _Damaged(NamedTuple):
+    """A chunk met while scanning whose record is whole but whose data is not."""
+
+    offset: int
+    chunk: Chunk
+    problem: str
 
 
 class _Stream:
-    """MCAP records in file order with chunks opened, stopping quietly at the first damaged or missing byte."""
+    """MCAP records in file order with chunks opened: a chunk that fails its CRC or does not decompress is left
+    out (and listed in `damaged`, with the messages its message indexes list); reading stops quietly at the first
+    record that cannot be read, where a truncated file ends."""
 
     def __init__(self, path: Path):
         self.path, self.good_bytes, self.complete = path, len(MCAP_MAGIC), False
         self.schemas: dict[int, Schema] = {}  # as met in the file
         self.channels: dict[int, Channel] = {}
+        self.damaged: list[tuple[_Damaged, int]] = []  # and how many messages it held
+        self.ran_past_end = False  # the last record was cut short by the end of the file
+        self._counting = False  # reading the message indexes right after a damaged chunk
 
     def __iter__(self) -> Iterator[Any]:
         with open(self.path, "rb") as f:
             records = StreamReader(f, emit_chunks=True).records
             while True:
+                start = self.good_bytes
                 try:
                     record = next(records)
-                    # a chunk cut short fails to decompress or its CRC, so it yields nothing rather than garbage
-                    batch = breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]
                 except StopIteration:
                     self.complete = True
+                    return
+                except EndOfFile:
+                    self.ran_past_end = True
                     return
                 except READ_ERRORS:  # cut short (or damaged): everything before this record stands
                     return
                 self.good_bytes = f.tell()
-                for record in batch:
-                    if isinstance(record, Schema):
-                        self.schemas[record.id] = record
-                    elif isinstance(record, Channel):
-                        self.channels[record.id] = record
-                    yield record
+                batch: list[Any] = [record]
+                if isinstance(record, MessageIndex) and self._counting:
+                    # the message indexes right after a damaged chunk say how many messages it held
+                    last, n = self.damaged[-1]
+                    self.damaged[-1] = (last, n + len(record.records))
+                    continue
+                self._counting = False
+                if isinstance(record, Chunk):
+                    try:
+                        batch = breakup_chunk(record, validate_crc=True)
+                    except READ_ERRORS as exc:  # the record is whole, so the records after it still read
+                        self.damaged.append((_Damaged(start, record, chunk_problem(exc)), 0))
+                        self._counting = True
+                        continue
+                for item in batch:
+                    if isinstance(item, Schema):
+                        self.schemas[item.id] = item
+                    elif isinstance(item, Channel):
+                        self.channels[item.id] = item
+                    yield item
 
 
 class _Contents(NamedTuple):
@@ -92,29 +111,34 @@ class _Contents(NamedTuple):
 
     header: Header | None
     stats: dict[str, TopicStats]
+    times: dict[str, np.ndarray]  # topic -> every message's log time
     metadata: dict[str, dict[str, str]]
     attachments: dict[str, bytes]
     encodings: set[str]  # message encodings of the channels
     source: _McapSource
-    warnings: list[str]
 
 
 def open_mcap(path: Path) -> Recording:
-    size = path.stat().st_size
+    size, warnings = path.stat().st_size, list[str]()
     with open(path, "rb") as f:
-        contents = _indexed(path, f, size)
+        contents = _indexed(path, f, size, warnings)
     if contents is None:  # no usable summary: one pass over the whole file
-        contents = _scan(path, size)
-    header, stats, metadata, attachments, encodings, source, warnings = contents
+        contents = _scan(path, size, warnings)
+    header, stats, times, metadata, attachments, encodings, source = contents
+    warnings += clip_outliers(stats, times)
     profile = header.profile if header is not None else ""
     if profile not in ("ros1", "ros2"):
         if encodings - {"cdr", "ros1"}:
             raise WorkbenchError(f"not a ROS recording (message encodings: {', '.join(sorted(encodings))})", path)
         profile = "ros1" if "ros1" in encodings else "ros2"
-    return Recording(path, "mcap", profile, None, stats, metadata, attachments, warnings, source)
+    rec = Recording(path, "mcap", profile, None, stats, metadata, attachments, warnings, source)
+    source.warnings = rec.warnings  # what reading messages finds is added to the recording's warnings
+    if source.origin_ns is None:
+        source.origin_ns = rec.start_ns
+    return rec
 
 
-def _indexed(path: Path, f: IO[bytes], size: int) -> _Contents | None:
+def _indexed(path: Path, f: IO[bytes], size: int, warnings: list[str]) -> _Contents | None:
     """What a whole file's summary and indexes say; None where the file must be scanned instead."""
     reader = make_reader(f)
     try:
@@ -122,22 +146,43 @@ def _indexed(path: Path, f: IO[bytes], size: int) -> _Contents | None:
         f.seek(-len(MCAP_MAGIC), 2)
         if size < 2 * len(MCAP_MAGIC) or f.read() != MCAP_MAGIC:
             return None
+        if not summary_crc_ok(f, size):
+            warnings.append("damaged: the summary section fails its CRC check, so it is ignored; what is shown "
+                            "comes from a pass over the records")
+            return None
         header, summary = reader.get_header(), reader.get_summary()
-        stats = indexed_stats(f, summary)
+        index = read_index(f, summary) if summary is not None else None
     except READ_ERRORS:
         return None
-    if summary is None or stats is None:
+    if summary is None or index is None:
         return None
-    return _Contents(header, stats, {m.name: dict(m.metadata) for m in reader.iter_metadata()},
+    if (disagreement := statistics_disagreement(summary, index)) is not None:
+        warnings.append(disagreement)
+    bad = verify_chunks(f, index.chunks)
+    by_channel = index.times(frozenset(bad))
+    times: dict[str, list[np.ndarray]] = {}
+    for cid, t in by_channel.items():
+        if cid in summary.channels:
+            times.setdefault(summary.channels[cid].topic, []).append(t)
+    topic_times = {topic: np.concatenate(ts) for topic, ts in times.items()}
+    origin = min(c.start_ns for c in index.chunks)  # lost chunks' times are given from the log's own start
+    warnings += [_lost_chunk(c.start_ns, c.end_ns, origin, c.offset, bad[c.offset], c.count)
+                 for c in index.chunks if c.offset in bad]
+    source = _McapSource(path, streamed=False, in_order=True)
+    source.origin_ns = origin
+    source.chunks, source.channels, source.schemas = [c for c in index.chunks if c.offset not in bad], \
+        summary.channels, summary.schemas
+    return _Contents(header, index_stats(summary, by_channel), topic_times,
+                     {m.name: dict(m.metadata) for m in reader.iter_metadata()},
                      {a.name: bytes(a.data) for a in reader.iter_attachments()},
-                     {c.message_encoding for c in summary.channels.values()},
-                     _McapSource(path, streamed=False, in_order=True), [])
+                     {c.message_encoding for c in summary.channels.values()}, source)
 
 
-def _scan(path: Path, size: int) -> _Contents:
+def _scan(path: Path, size: int, warnings: list[str]) -> _Contents:
     """What one pass over the records finds, as far as they can be read."""
-    stream, header, in_order, last, n = _Stream(path), None, True, -1, 0
+    stream, header, in_order, last = _Stream(path), None, True, -1
     stats: dict[str, TopicStats] = {}
+    times: dict[str, list[int]] = {}
     metadata: dict[str, dict[str, str]] = {}
     attachments: dict[str, bytes] = {}
     for record in stream:
@@ -146,44 +191,104 @@ def _scan(path: Path, size: int) -> _Contents:
         elif isinstance(record, Channel):
             add_stats(stats, record.topic, TopicStats(_type_of(stream.schemas.get(record.schema_id)), 0, None, None))
         elif isinstance(record, McapMessage) and record.channel_id in stream.channels:
-            add_stats(stats, stream.channels[record.channel_id].topic,
-                      TopicStats("", 1, record.log_time, record.log_time))
-            in_order, last, n = in_order and record.log_time >= last, record.log_time, n + 1
+            topic = stream.channels[record.channel_id].topic
+            add_stats(stats, topic, TopicStats("", 1, record.log_time, record.log_time))
+            times.setdefault(topic, []).append(record.log_time)
+            in_order, last = in_order and record.log_time >= last, record.log_time
         elif isinstance(record, Metadata):
             metadata[record.name] = dict(record.metadata)
         elif isinstance(record, Attachment):
             attachments[record.name] = bytes(record.data)
-    warnings = []
+    origin = min([*(min(t) for t in times.values()), *(d.chunk.message_start_time for d, _ in stream.damaged)],
+                 default=None)
+    warnings += [_lost_chunk(d.chunk.message_start_time, d.chunk.message_end_time, origin, d.offset, d.problem, n)
+                 for d, n in stream.damaged]
+    n = sum(len(t) for t in times.values())
     if not stream.complete:
-        warnings.append(f"truncated: recovered {n} messages from the first {stream.good_bytes} of {size} "
+        with open(path, "rb") as f:  # a file of full length (its end magic there) is damaged, not cut short
+            f.seek(max(size - MAGIC_SIZE, 0))
+            whole = f.read() == MCAP_MAGIC and not stream.ran_past_end
+        warnings.append(f"damaged: the records stop parsing at byte {stream.good_bytes} of {size}; recovered {n} "
+                        "messages before it, the rest is lost" if whole else
+                        f"truncated: recovered {n} messages from the first {stream.good_bytes} of {size} "
                         "bytes; the rest is lost")
-    return _Contents(header, stats, metadata, attachments, {c.message_encoding for c in stream.channels.values()},
-                     _McapSource(path, streamed=True, in_order=in_order), warnings)
+    return _Contents(header, stats, {topic: np.array(t, np.int64) for topic, t in times.items()}, metadata,
+                     attachments, {c.message_encoding for c in stream.channels.values()},
+                     _McapSource(path, streamed=True, in_order=in_order))
+
+
+Item = tuple[Schema | None, Channel, McapMessage]
 
 
 class _McapSource:
     def __init__(self, path: Path, streamed: bool, in_order: bool):
         self.path, self.streamed, self.in_order = path, streamed, in_order
+        # from the summary, where it is read: the chunks to read (those that passed their check at open)
+        self.chunks: list[ChunkEntry] = []
+        self.channels: dict[int, Channel] = {}
+        self.schemas: dict[int, Schema] = {}
+        self.origin_ns: int | None = None  # the recording's start, for times in warnings
+        self.warnings: list[str] = []  # the recording's, to add what reading messages finds
         # kept for the recording's lifetime: both factories cache generated types per schema
         self.factories = (Ros2DecoderFactory(), Ros1DecoderFactory())
         self.decoders: dict[int, Callable[[bytes], Any]] = {}
 
     def messages(self, wanted: set[str] | None) -> Iterator[Message]:
         if not self.streamed:
-            with open(self.path, "rb") as f:
-                yield from self._decoded(make_reader(f).iter_messages(topics=wanted, log_time_order=True))
+            yield from self._decoded(self._indexed(wanted))
             return
         stream = _Stream(self.path)
-        items: Iterable[tuple[Schema | None, Channel, McapMessage]] = (
+        items: Iterable[Item] = (
             (stream.schemas.get(ch.schema_id), ch, r) for r in stream if isinstance(r, McapMessage)
             and (ch := stream.channels.get(r.channel_id)) and (wanted is None or ch.topic in wanted))
         if not self.in_order:  # file order is log-time order in most recordings; only otherwise hold and sort
             items = sorted(items, key=lambda item: item[2].log_time)
         yield from self._decoded(items)
 
-    def _decoded(self, items: Iterable[tuple[Schema | None, Channel, McapMessage]]) -> Iterator[Message]:
-        for schema, channel, m in items:
-            yield Message(channel.topic, _type_of(schema), m.log_time, self._decoder(schema, channel)(m.data))
+    def _indexed(self, wanted: set[str] | None) -> Iterator[Item]:
+        """The chunks' messages in log-time order (ties in file order), as mcap's own reader merges them: a
+        chunk is opened when no message still held can come after its first."""
+        ids = {cid for cid, ch in self.channels.items() if wanted is None or ch.topic in wanted}
+        held: list[tuple[int, int, int, Item]] = []
+        with open(self.path, "rb") as f:
+            for c in sorted(self.chunks, key=lambda c: (c.start_ns, c.offset)):
+                if not ids & c.times.keys():
+                    continue
+                while held and held[0][0] < c.start_ns:
+                    yield heapq.heappop(held)[3]
+                try:
+                    records = breakup_chunk(read_chunk(f, c.offset), validate_crc=True)
+                except READ_ERRORS as exc:  # changed since it was opened
+                    self._warn(_lost_chunk(c.start_ns, c.end_ns, self.origin_ns, c.offset, chunk_problem(exc), c.count))
+                    continue
+                for i, r in enumerate(records):
+                    if isinstance(r, McapMessage) and r.channel_id in ids:
+                        ch = self.channels[r.channel_id]
+                        heapq.heappush(held, (r.log_time, c.offset, i, (self.schemas.get(ch.schema_id), ch, r)))
+        while held:
+            yield heapq.heappop(held)[3]
+
+    def _decoded(self, items: Iterable[Item]) -> Iterator[Message]:
+        failed: dict[str, tuple[int, int, str]] = {}  # topic -> messages that did not decode, first time, why
+        try:
+            for schema, channel, m in items:
+                decode = self._decoder(schema, channel)
+                try:
+                    msg = decode(m.data)
+                except READ_ERRORS as exc:  # this message's bytes, not its definition: the rest still decode
+                    n, first, why = failed.get(channel.topic, (0, m.log_time, one_line(exc)))
+                    failed[channel.topic] = (n + 1, first, why)
+                    continue
+                yield Message(channel.topic, _type_of(schema), m.log_time, msg)
+        finally:
+            for topic, (n, first, why) in sorted(failed.items()):
+                at = f"{(first - self.origin_ns) / 1e9:.2f} s" if self.origin_ns is not None else f"{first} ns"
+                what = f"{n} messages on {topic} do not" if n > 1 else f"a message on {topic} does not"
+                self._warn(f"damaged: {what} decode (the first at {at}: {why}); skipped")
+
+    def _warn(self, text: str) -> None:
+        if text not in self.warnings:
+            self.warnings.append(text)
 
     def _decoder(self, schema: Schema | None, channel: Channel) -> Callable[[bytes], Any]:
         if (decoder := self.decoders.get(channel.id)) is None:

@@ -4,6 +4,7 @@ exceptions that the reading libraries raise for a recording that is damaged or c
 from __future__ import annotations
 
 import importlib
+import re
 import sqlite3
 import struct
 from collections.abc import Iterable, Iterator
@@ -112,8 +113,28 @@ def ros2_name(typename: str) -> str:
 
 
 def one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split()) or type(exc).__name__
+    """An exception as one line of text for a user: its arguments' own words, never a repr of its args tuple
+    (rosbags raises ReaderError(*other.args) and writes `{err.args}` into some messages)."""
+    if isinstance(exc, KeyError) and len(exc.args) == 1:  # str() of a KeyError is the key's repr
+        return f"missing key: {exc.args[0]}"
+    parts = [str(a) for a in exc.args] if len(exc.args) > 1 else [str(exc)]
+    text = " ".join(_unwrap_args("; ".join(parts)).split()) or type(exc).__name__
     return text if len(text) <= 240 else text[:237] + "..."
+
+
+def _unwrap_args(text: str) -> str:
+    """('Header could not be read from file.',) -> Header could not be read from file."""
+    return re.sub(r"""\(\s*(['"])(.*?)\1\s*,\s*\)""", r"\2", text)
+
+
+# Warnings that mean part of the file is lost or its summary cannot be trusted start with one of these; `inspect`
+# exits non-zero for them. Other warnings (no messages, an unreadable sidecar, log time outliers) describe
+# what a readable file holds.
+DAMAGE_PREFIXES = ("truncated:", "damaged:")
+
+
+def is_damage(warning: str) -> bool:
+    return warning.startswith(DAMAGE_PREFIXES)
 
 
 class Source(Protocol):

@@ -1,30 +1,73 @@
-"""Default topic names and frames: the Spot ROS1 driver plus the paper's robot (VectorNav IMU, front RGB camera)."""
+"""Topic and frame names per recording profile: what a robot's drivers publish, as `simulate` writes it.
+
+`paper` is the ROS1 Spot driver plus the paper's robot (VectorNav IMU, front RGB camera); `spot_ros2` is a
+plain `spot_ros2` robot named `spot`: topics under /spot/, frames prefixed `spot/`, the front-left body camera
+as a raw mono8 Image, FootState without the terrain estimate, and no IMU.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
 class TopicNames:
-    camera: str = "/camera/rgb/image_raw/compressed"  # sensor_msgs/CompressedImage (JPEG), front camera
-    camera_info: str = "/camera/rgb/camera_info"  # sensor_msgs/CameraInfo
-    imu: str = "/vectornav/IMU"  # sensor_msgs/Imu, VectorNav VN100
-    joints: str = "/joint_states"  # sensor_msgs/JointState, the 12 leg joints
-    feet: str = "/spot/status/feet"  # spot_msgs/FootStateArray
-    odom: str = "/odom"  # nav_msgs/Odometry, odom -> body
-    tf: str = "/tf"  # tf2_msgs/TFMessage, odom -> body
-    tf_static: str = "/tf_static"  # tf2_msgs/TFMessage, body -> camera and IMU mounts
+    """Topic per stream; empty means the profile's name (see PROFILES)."""
+
+    camera: str = ""  # the front camera: CompressedImage (JPEG) or Image (raw), as the profile publishes it
+    camera_info: str = ""  # sensor_msgs/CameraInfo
+    imu: str = ""  # sensor_msgs/Imu (profiles with an IMU only)
+    joints: str = ""  # sensor_msgs/JointState, the 12 leg joints
+    feet: str = ""  # spot_msgs/FootStateArray
+    odom: str = ""  # nav_msgs/Odometry, odom -> body
+    tf: str = ""  # tf2_msgs/TFMessage, odom -> body
+    tf_static: str = ""  # tf2_msgs/TFMessage, body -> camera (and IMU) mounts
 
 
 @dataclass(frozen=True)
 class FrameNames:
-    odom: str = "odom"
-    body: str = "body"
-    camera_link: str = "camera_link"
-    camera_optical: str = "camera_rgb_optical_frame"
-    imu: str = "vectornav"
+    odom: str = "odom"  # the odometry frame (ground at z = 0)
+    body: str = "body"  # the robot's body
+    camera_link: str = "camera_link"  # the camera mount (x forward)
+    camera_optical: str = "camera_rgb_optical_frame"  # the camera's optical frame (z forward), its images' frame
+    imu: str = "vectornav"  # the IMU mount
 
 
-SPOT_ROS1 = TopicNames()
+@dataclass(frozen=True)
+class Profile:
+    """What a robot publishes, beside the topic and frame names."""
+
+    topics: TopicNames  # every name filled in
+    frames: FrameNames
+    camera_encoding: str  # "jpeg": sensor_msgs/CompressedImage; "mono8": a raw sensor_msgs/Image
+    imu: bool  # whether an IMU topic is recorded
+    joint_prefix: str  # put before every joint name (spot_ros2: the robot's name and a slash)
+    spot_msgs: str  # which spot_msgs definitions the feet use (workbench.ros.typestore.SPOT_MSGS)
+    ros_versions: tuple[int, ...]  # the ROS versions the profile exists in
+
+
+SPOT_ROS1 = TopicNames(camera="/camera/rgb/image_raw/compressed", camera_info="/camera/rgb/camera_info",
+                       imu="/vectornav/IMU", joints="/joint_states", feet="/spot/status/feet", odom="/odom",
+                       tf="/tf", tf_static="/tf_static")
 FRAMES = FrameNames()
+
+_NAME = "spot"  # the robot's name in the spot_ros2 profile (spot_ros2's default spot_name)
+SPOT_ROS2 = TopicNames(camera=f"/{_NAME}/camera/frontleft/image", camera_info=f"/{_NAME}/camera/frontleft/camera_info",
+                       joints=f"/{_NAME}/joint_states", feet=f"/{_NAME}/status/feet", odom=f"/{_NAME}/odometry",
+                       tf="/tf", tf_static="/tf_static")
+SPOT_ROS2_FRAMES = FrameNames(odom=f"{_NAME}/odom", body=f"{_NAME}/body", camera_link=f"{_NAME}/frontleft",
+                              camera_optical=f"{_NAME}/frontleft_fisheye", imu="")
+
+PROFILES = {
+    "paper": Profile(SPOT_ROS1, FRAMES, "jpeg", imu=True, joint_prefix="", spot_msgs="spot_ros", ros_versions=(1, 2)),
+    "spot_ros2": Profile(SPOT_ROS2, SPOT_ROS2_FRAMES, "mono8", imu=False, joint_prefix=f"{_NAME}/",
+                         spot_msgs="spot_ros2", ros_versions=(2,)),
+}
+DEFAULT_PROFILE = "paper"
+
+
+def topic_names(profile: Profile, overrides: TopicNames) -> TopicNames:
+    """The profile's topic names with the non-empty `overrides` in their place."""
+    given = {f.name: getattr(overrides, f.name) for f in dataclasses.fields(overrides) if getattr(overrides, f.name)}
+    return dataclasses.replace(profile.topics, **given)

@@ -8,8 +8,13 @@ from importlib import resources
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-# spot_msgs ships with the package because many logs (bags especially) lack its definitions.
-SPOT_MSGS = ("TerrainState", "FootState", "FootStateArray")
+# spot_msgs ships with the package because many logs (bags especially) lack its definitions. The two Spot drivers
+# define the same type names differently: spot_msgs type -> the .msg file (under msg/) per driver.
+SPOT_MSGS = {
+    "spot_ros": {"TerrainState": "TerrainState", "FootState": "FootState", "FootStateArray": "FootStateArray"},
+    # spot_ros2's FootState has no terrain estimate: position and contact only.
+    "spot_ros2": {"FootState": "FootState.spot_ros2", "FootStateArray": "FootStateArray"},
+}
 
 # The ROS1 store that rosbags ships has no tf2_msgs; /tf and /tf_static need it.
 _TF_MESSAGE = "geometry_msgs/TransformStamped[] transforms\n"
@@ -20,14 +25,15 @@ def spot_msg_text(name: str) -> str:
 
 
 @cache
-def typestore(ros_version: int) -> Typestore:
-    """The typestore for ROS1 (noetic) or ROS2 (humble), with spot_msgs and tf2_msgs registered."""
+def typestore(ros_version: int, spot_msgs: str = "spot_ros") -> Typestore:
+    """The typestore for ROS1 (noetic) or ROS2 (humble), with tf2_msgs and the `spot_msgs` driver's spot_msgs
+    (a key of SPOT_MSGS) registered."""
     if ros_version not in (1, 2):
         raise ValueError(f"ros_version must be 1 or 2, not {ros_version}")
     store = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
     types = {}
-    for name in SPOT_MSGS:
-        types.update(get_types_from_msg(spot_msg_text(name), f"spot_msgs/msg/{name}"))
+    for name, file in SPOT_MSGS[spot_msgs].items():
+        types.update(get_types_from_msg(spot_msg_text(file), f"spot_msgs/msg/{name}"))
     if "tf2_msgs/msg/TFMessage" not in store.fielddefs:
         types.update(get_types_from_msg(_TF_MESSAGE, "tf2_msgs/msg/TFMessage"))
     store.register(types)

@@ -17,6 +17,10 @@ from .build import build
 from .typestore import typestore
 
 FORMATS = ("mcap", "mcap-ros1", "bag")
+# MCAP chunk size before compression, bytes: what `ros2 bag record` writes (rosbag2's MCAP storage keeps the mcap
+# C++ writer's default, itself ROS1 rosbag's chunk threshold), so that a truncated log keeps all but its last
+# chunk, a couple of seconds of a camera log.
+CHUNK_BYTES = 768 * 1024
 SIDECAR_SUFFIX = ".workbench.json"  # bags have no metadata records, so metadata travels beside them
 
 
@@ -43,13 +47,14 @@ class RecordingWriter:
     If the writer is left through an exception nothing is left at `path`.
     """
 
-    def __init__(self, path: str | os.PathLike, fmt: str = "mcap", latched: tuple[str, ...] = ("/tf_static",)):
+    def __init__(self, path: str | os.PathLike, fmt: str = "mcap", latched: tuple[str, ...] = ("/tf_static",),
+                 spot_msgs: str = "spot_ros"):
         if fmt not in FORMATS:
             raise ValueError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
         self.path = Path(path)
         self.fmt = fmt
         self.ros_version = 2 if fmt == "mcap" else 1
-        self.store = typestore(self.ros_version)
+        self.store = typestore(self.ros_version, spot_msgs)  # spot_msgs: which driver's definitions
         self._latched = latched
         self._tmp = partial_path(self.path)  # the recording is built here and installed at `path` by close()
         self._side_tmp = partial_path(sidecar_path(self.path))  # and a bag's sidecar here
@@ -58,13 +63,19 @@ class RecordingWriter:
         self._channels: dict[str, tuple[Any, str]] = {}
         self._metadata: dict[str, dict[str, str]] = {}
         self._attachments: list[Attachment] = []
-        if fmt == "bag":
-            self._bag = Bag1Writer(self._tmp)
-            self._bag.open()
-        else:
-            self._stream = open(self._tmp, "wb")
-            self._mcap = McapWriter(self._stream, compression=CompressionType.ZSTD, chunk_size=4 * 1024 * 1024)
-            self._mcap.start(profile="ros2" if fmt == "mcap" else "ros1", library="workbench")
+        try:  # a Ctrl-C or SIGTERM here, before `with` has the writer, must not leave the partial file behind
+            if fmt == "bag":
+                self._bag = Bag1Writer(self._tmp)
+                self._bag.open()
+            else:
+                self._stream = open(self._tmp, "wb")
+                self._mcap = McapWriter(self._stream, compression=CompressionType.ZSTD, chunk_size=CHUNK_BYTES)
+                self._mcap.start(profile="ros2" if fmt == "mcap" else "ros1", library="workbench")
+        except BaseException:
+            if fmt != "bag" and hasattr(self, "_stream"):
+                self._stream.close()
+            self._remove_partials()
+            raise
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         self._metadata[name] = {k: str(v) for k, v in data.items()}

@@ -1,4 +1,5 @@
-"""Run a scenario: path, world, proprioception and camera frames, written as a Spot-like ROS recording."""
+"""Run a scenario: path, world, proprioception and camera frames, written as a Spot-like ROS recording in one of the
+profiles of `workbench.ros.topics` (the paper's robot, or a plain spot_ros2 robot)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from .. import __version__
 from ..errors import WorkbenchError
 from ..geometry import matrix_to_quat, planar_pose
 from ..ros.build import stamp
-from ..ros.topics import FRAMES, SPOT_ROS1, TopicNames
+from ..ros.topics import DEFAULT_PROFILE, PROFILES, TopicNames, topic_names
 from ..ros.writer import Attachment, RecordingWriter
 from ..signal import anti_alias
 from . import robot
@@ -50,11 +51,15 @@ class SimConfig:
     lighting: str = "day"  # day | overcast | night
     shadows: bool | None = None  # tree shadows; None: the scenario's default
     format: str = "mcap"  # mcap (ROS2 CDR) | mcap-ros1 | bag (ROS1)
+    # What is recorded, named and typed as which drivers publish it (workbench.ros.topics.PROFILES): paper (the ROS1
+    # Spot driver, a VectorNav IMU, a JPEG front camera) | spot_ros2 (ROS2 only: /spot/ topics, spot/ frames, a raw
+    # mono8 front-left camera, feet without terrain, no IMU).
+    profile: str = DEFAULT_PROFILE
     world_res: float = 0.01  # ground cell size of labels and texture, m (≤ 2 cm)
     rig: CameraRig = field(default_factory=CameraRig)
     robot: robot.RobotConfig = field(default_factory=robot.RobotConfig)
     rates: Rates = field(default_factory=Rates)
-    topics: TopicNames = SPOT_ROS1
+    topics: TopicNames = field(default_factory=TopicNames)  # topic names; empty ones are the profile's
 
     def validate(self) -> None:
         """A WorkbenchError naming the first setting no recording can be made with."""
@@ -64,7 +69,15 @@ class SimConfig:
             raise WorkbenchError(f"duration must be between 0 and 3600 s, not {self.duration:g}")
         if self.seed < 0:
             raise WorkbenchError(f"seed must be non-negative, not {self.seed}")
+        if self.profile not in PROFILES:
+            raise WorkbenchError(f"unknown profile {self.profile!r}; choose one of {', '.join(PROFILES)}")
+        if (2 if self.format == "mcap" else 1) not in PROFILES[self.profile].ros_versions:
+            raise WorkbenchError(f"profile {self.profile} is ROS2 only: format must be mcap, not {self.format}")
         self.rig.validate()
+
+    def recorded_topics(self) -> TopicNames:
+        """The names this configuration records under: the profile's, with the non-empty `topics` in their place."""
+        return topic_names(PROFILES[self.profile], self.topics)
 
 
 @dataclass
@@ -126,7 +139,9 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
     `sim` is `plan(config)`, given when the caller planned already (or altered the world, as tests do)."""
     sim = sim if sim is not None else plan(config)
     _, _, _, rng_cam, rng_time = _rngs(config.seed)
-    traj, world, rig, rates, topics = sim.trajectory, sim.world, config.rig, config.rates, config.topics
+    traj, world, rig, rates = sim.trajectory, sim.world, config.rig, config.rates
+    profile = PROFILES[config.profile]
+    topics, f = config.recorded_topics(), profile.frames
     rate = config.robot.master_rate_hz
     sig = proprioception(sim)
 
@@ -160,21 +175,21 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
                          "pen_std")}
     odom_twist = (interp("odom", traj.speed[:, None])[:, 0], interp("odom", traj.yaw_rate[:, None])[:, 0])
     cam = renderer.camera
-    f = FRAMES
+    joint_names = [profile.joint_prefix + n for n in JOINT_NAMES]
 
     out = Path(out)
-    with RecordingWriter(out, config.format) as writer:
+    with RecordingWriter(out, config.format, spot_msgs=profile.spot_msgs) as writer:
         writer.add_metadata("workbench.simulation", _sim_metadata(sim))
         labels_png = cv2.imencode(".png", world.labels)[1].tobytes()
         writer.add_metadata("workbench.terrain_layout", _layout_metadata(sim, labels_png))
         writer.add_attachment(Attachment("terrain_labels.png", "image/png", labels_png))
-        t_static = START_NS
-        writer.write(topics.tf_static, "tf2_msgs/msg/TFMessage", t_static, {"transforms": [
-            _tf(t_static, f.body, f.camera_link, rig.t_body_link(config.robot.body_height)),
-            _tf(t_static, f.camera_link, f.camera_optical, np.linalg.inv(rig.t_body_link(config.robot.body_height))
-                @ rig.t_body_optical(config.robot.body_height)),
-            _tf(t_static, f.body, f.imu, np.eye(4)),
-        ]})
+        t_static, t_link = START_NS, rig.t_body_link(config.robot.body_height)
+        mounts = [_tf(t_static, f.body, f.camera_link, t_link),
+                  _tf(t_static, f.camera_link, f.camera_optical,
+                      np.linalg.inv(t_link) @ rig.t_body_optical(config.robot.body_height))]
+        if profile.imu:
+            mounts.append(_tf(t_static, f.body, f.imu, np.eye(4)))
+        writer.write(topics.tf_static, "tf2_msgs/msg/TFMessage", t_static, {"transforms": mounts})
         n_cam = len(times["camera"])
         for log_ns, kind_id, i in events:
             kind = kinds[kind_id]
@@ -182,10 +197,10 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
             log_ns = START_NS + int(log_ns)
             if kind == "camera":
                 x, y, yaw = (p[i] for p in pose["camera"])
-                jpeg = renderer.encode(renderer.render(i, x, y, yaw, speed_cam[i]))
+                bgr = renderer.render(i, x, y, yaw, speed_cam[i])
                 header = {"stamp": stamp(t_ns), "frame_id": f.camera_optical}
-                writer.write(topics.camera, "sensor_msgs/msg/CompressedImage", log_ns,
-                             {"header": header, "format": "jpeg", "data": np.frombuffer(jpeg, np.uint8)})
+                image_type, image = _image(profile.camera_encoding, renderer, bgr, header)
+                writer.write(topics.camera, image_type, log_ns, image)
                 writer.write(topics.camera_info, "sensor_msgs/msg/CameraInfo", log_ns, {
                     "header": header, "height": cam.height, "width": cam.width, "distortion_model": "plumb_bob",
                     "d": [0.0] * 5, "k": cam.k.ravel(), "r": np.eye(3).ravel(),
@@ -193,6 +208,8 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
                 if progress is not None and (i % 15 == 0 or i == n_cam - 1):
                     progress((i + 1) / n_cam)
             elif kind == "imu":
+                if not profile.imu:
+                    continue  # its clock is drawn all the same, so every other stream matches the paper profile's
                 w, a, q = (s[i] for s in imu)
                 writer.write(topics.imu, "sensor_msgs/msg/Imu", log_ns, {
                     "header": {"stamp": stamp(t_ns), "frame_id": f.imu},
@@ -203,9 +220,9 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
                     "linear_acceleration_covariance": np.diag([1.6e-3] * 3).ravel()})
             elif kind == "joints":
                 writer.write(topics.joints, "sensor_msgs/msg/JointState", log_ns, {
-                    "header": {"stamp": stamp(t_ns), "frame_id": f.body}, "name": list(JOINT_NAMES),
+                    "header": {"stamp": stamp(t_ns), "frame_id": f.body}, "name": joint_names,
                     "position": joints[0][i], "velocity": joints[1][i], "effort": joints[2][i]})
-            elif kind == "feet":
+            elif kind == "feet":  # spot_ros2's FootState has no terrain field: the message builder drops it
                 writer.write(topics.feet, "spot_msgs/msg/FootStateArray", log_ns, {"states": [
                     {"foot_position_rt_body": dict(zip("xyz", feet["foot_pos"][i].reshape(4, 3)[k])),
                      "contact": int(feet["contact"][i][k]),
@@ -232,6 +249,17 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
     return out
 
 
+def _image(encoding: str, renderer: Renderer, bgr: np.ndarray, header: dict) -> tuple[str, dict]:
+    """(type, value) of a camera frame: a JPEG CompressedImage, or a raw mono8 Image (spot_ros2's body cameras)."""
+    if encoding == "jpeg":
+        return "sensor_msgs/msg/CompressedImage", {"header": header, "format": "jpeg",
+                                                   "data": np.frombuffer(renderer.encode(bgr), np.uint8)}
+    grey = cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY)
+    return "sensor_msgs/msg/Image", {"header": header, "height": grey.shape[0], "width": grey.shape[1],
+                                     "encoding": "mono8", "is_bigendian": 0, "step": grey.shape[1],
+                                     "data": grey.ravel()}
+
+
 def _tf(t_ns: int, parent: str, child: str, t: np.ndarray) -> dict:
     return {"header": {"stamp": stamp(t_ns), "frame_id": parent}, "child_frame_id": child,
             "transform": {"translation": dict(zip("xyz", t[:3, 3])),
@@ -243,7 +271,8 @@ def _sim_metadata(sim: Simulation) -> dict[str, str]:
     return {
         "scenario": c.scenario, "seed": str(c.seed), "lighting": c.lighting,
         "shadows": str(sim.scenario.shadows if c.shadows is None else c.shadows).lower(),
-        "duration_s": f"{sim.duration:.3f}", "format": c.format, "workbench_version": __version__,
+        "duration_s": f"{sim.duration:.3f}", "format": c.format, "profile": c.profile,
+        "workbench_version": __version__,
         "start_time_ns": str(START_NS),
         "camera_rig": json.dumps(asdict(c.rig), sort_keys=True), "robot": json.dumps(asdict(c.robot), sort_keys=True),
         "rates": json.dumps(asdict(c.rates), sort_keys=True),
