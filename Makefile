@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/demo
 
-.PHONY: setup demo test test-fast lint bench recordings clean
+.PHONY: setup demo screenshot test test-fast lint bench recordings clean
 
 setup: $(STAMP)
 
@@ -17,9 +17,16 @@ $(STAMP): pyproject.toml constraints.txt
 demo: $(STAMP)
 	bash scripts/demo.sh $(OUT)
 
+# PNGs of a review as a person sees it in rerun's web viewer. Needs Debian's chromium (apt-get install chromium),
+# which neither `setup` nor CI installs.
+RRD ?= $(OUT)/review.rrd
+SHOTS ?= $(OUT)/screenshots
+screenshot: $(STAMP)
+	$(BIN)/python scripts/screenshot.py $(RRD) --out $(SHOTS)
+
 # CI's command: lint and types first (seconds), then every test.
 test: lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=15
 
 # The edit loop: the tests that train or run closed-loop trials are left out.
 test-fast: $(STAMP)

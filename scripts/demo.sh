@@ -33,6 +33,16 @@ $WB adapt "$OUT/patern-" --known "$OUT/concrete" "$OUT/grass" "$OUT/marble_rocks
   --out "$OUT/patern+" --report "$OUT/adaptation.json" --force --quiet
 
 echo
+echo "== the mud log in review: PATERN⁺ could not extrapolate it (no_match); its patches sit beside the camera and the"
+echo "   summary prints the command that answers for it"
+$WB review recordings/mud_day.mcap --model "$OUT/patern+" --out "$OUT/review_mud.rrd" --force
+
+echo
+echo "== label: the operator answers for that cluster (novel-4, the mud log): it goes with marble rocks"
+$WB label "$OUT/patern+" --cluster novel-4 --as marble_rocks --by "demo operator" --out "$OUT/patern+labeled" \
+  --force --quiet
+
+echo
 echo "== review in rerun: the novel pebble-pavement log, PATERN⁻ and PATERN⁺ side by side"
 $WB review recordings/pebble_pavement_day.mcap --model "$OUT/patern-" --compare "$OUT/patern+" \
   --known "$OUT/concrete" "$OUT/grass" "$OUT/marble_rocks" --out "$OUT/review.rrd" --force
@@ -48,4 +58,4 @@ $WB evaluate --paper-tables --quick --model "$OUT/patern-" --known "$OUT/concret
   --work "$OUT/evaluate-work" --json "$OUT/tables.json" --force
 
 echo
-echo "== done. Open the review with:  .venv/bin/rerun $OUT/review.rrd"
+echo "== done. Open the reviews with:  .venv/bin/rerun $OUT/review.rrd $OUT/review_mud.rrd"

@@ -156,3 +156,16 @@ def test_damaged_dataset_refused_by_info_and_train(tmp_path):
     for argv in (("info", ds), train, (*train, "--no-verify")):
         one_line_error(run(*argv), f"{samples}: sha256 differs from info.json")
     assert not (tmp_path / "m").exists()
+
+
+def test_label_help_says_what_an_answer_means(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "1000")  # no wrapping, which would break words at their hyphens
+    with pytest.raises(SystemExit) as e:
+        main(["label", "--help"])
+    assert e.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())
+    for words in ("--as TERRAIN", "novel-K=TERRAIN", "rank group N", "1 = most preferred",
+                  "the number of groups + 1", "earlier ones kept"):
+        assert words in out, words
+    # A mistake the parser cannot see is still one line: neither answer given.
+    one_line_error(run("label", "nowhere", "--cluster", "novel-1", "--out", "x"), "exactly one of --as TERRAIN")

@@ -1,5 +1,6 @@
 import json
 
+import numpy as np
 import pytest
 
 from tests.cli_helpers import one_line_error, run
@@ -152,4 +153,10 @@ def test_rrd_logs_every_closed_loop_step(trained_model, known_datasets, quick_ta
     steps = round(trials["patern-"]["duration_s"] / 0.4)  # one logged step per control step
     assert e["/eval/1/patern-/trial_0/camera"].sequence["step"] == list(range(steps))
     assert e["/eval/1/patern-/trial_0/bev/cost"].rows == steps
+    # The viewer's time axis is the trial's own clock: step k at k control periods, within the trial's duration.
+    for method, t in trials.items():
+        sim = e[f"/eval/1/{method}/trial_0/world/path"]
+        assert sim.timelines == {"step", "sim_time"}
+        assert np.abs(np.array(sim.times["sim_time"]) - np.arange(sim.rows) * 0.4e9).max() <= 1  # ns
+        assert sim.times["sim_time"][-1] / 1e9 <= t["duration_s"] + 1e-6
     assert e["/eval/1/geometric/trial_0/world/path"].rows == round(trials["geometric"]["duration_s"] / 0.4)

@@ -146,3 +146,29 @@ def test_equal_weights_give_equal_bytes(tmp_path):
         model.save(tmp_path / f"copy{k}")
     first = (tmp_path / "copy0" / "model.safetensors").read_bytes()
     assert all((tmp_path / f"copy{k}" / "model.safetensors").read_bytes() == first for k in (1, 2))
+
+
+def test_a_pattern_plus_records_its_inputs_relative_to_its_folder(tmp_path):
+    """Base model, novel sources (inside the clusters' SOURCE:recording names too) and held-out data: relative to
+    the model folder in the file, absolute once loaded."""
+    path, _ = _old_model(tmp_path)
+    meta = json.loads((path / "model.json").read_text())
+    novel, held = tmp_path / "data" / "novel", tmp_path / "data" / "held"
+    ad = meta["adaptation"]
+    ad["base_model"] = str(tmp_path / "patern-")
+    ad["novel_sources"] = [{"source": str(novel), "sha256": "cd" * 32}]
+    ad["clusters"][0]["sources"] = [f"{novel}:recordings/pebble.mcap"]
+    ad["clusters"][0]["time_ranges"][0]["source"] = f"{novel}:recordings/pebble.mcap"
+    before = {"n_samples": 10, "rank_acc_vis": 0.9}
+    ad["metrics_out_of_sample"] = {"datasets": [{"path": str(held), "sha256": "ef" * 32}], "before": before}
+    (path / "model.json").write_text(json.dumps(meta))
+    (tmp_path / "models").mkdir()
+    load(path).save(tmp_path / "models" / "plus")
+    raw = json.loads((tmp_path / "models" / "plus" / "model.json").read_text())["adaptation"]
+    assert raw["base_model"] == "../../patern-" and raw["novel_sources"][0]["source"] == "../../data/novel"
+    assert raw["clusters"][0]["time_ranges"][0]["source"] == "../../data/novel:recordings/pebble.mcap"
+    assert raw["metrics_out_of_sample"]["datasets"][0]["path"] == "../../data/held"
+    back = load(tmp_path / "models" / "plus").meta.adaptation
+    assert back is not None and back.base_model == str(tmp_path / "patern-")
+    assert back.clusters[0].sources == [f"{novel}:recordings/pebble.mcap"]
+    assert back.metrics_out_of_sample is not None and back.metrics_out_of_sample.datasets[0].path == str(held)

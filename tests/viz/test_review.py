@@ -13,6 +13,7 @@ from workbench.cli import main
 from workbench.ros.reader import open_recording
 from workbench.viz.review import ReviewConfig, review_recording
 from workbench.viz.rrd import read_summary
+from workbench.viz.sink import CAPTURE_TIME
 
 CAMERA = "/camera/rgb/image_raw/compressed"
 
@@ -39,13 +40,63 @@ def test_every_view_is_logged_with_its_archetype_and_timelines(reviewed):
     for path, arch in expect.items():
         assert path in e, sorted(e)
         assert arch in e[path].archetypes, (path, e[path].archetypes)
-        assert e[path].timelines == {"log_time", "frame"}, (path, e[path].timelines)
+        assert e[path].timelines == {CAPTURE_TIME, "frame"}, (path, e[path].timelines)
     for model in ("patern_minus", "patern_plus"):
         for space in ("phi_vis", "phi_pro"):
             for part in ("known", "centroids", "log"):
                 assert e[f"/latent/{model}/{space}/{part}"].static
     assert rrd.blueprints == 1
     assert rrd.application_id == "workbench_review"
+
+
+def _stamps(path, topic=None) -> tuple[list[int], int, int]:
+    """(sorted header stamps of `topic`, earliest and latest time of any kind in the recording)."""
+    from workbench.ros.reader import stamp_ns
+
+    rec = open_recording(path)
+    times, stamps = [], []
+    for m in rec.messages():
+        times.append(m.log_time_ns)
+        header = getattr(m.msg, "header", None)
+        if header is not None:
+            times.append(stamp_ns(header.stamp))
+            if m.topic == topic:
+                stamps.append(stamp_ns(header.stamp))
+    rec.close()
+    return sorted(stamps), min(times), max(times)
+
+
+def test_everything_sits_on_the_recordings_capture_stamps(reviewed, walk):
+    """One time axis for the viewer: the recording's own, for frames, maps, plans, plots and events alike."""
+    summary, rrd, _ = reviewed
+    cam, first, last = _stamps(walk, CAMERA)
+    assert len(cam) == summary.n_camera_frames
+    temporal = {p: e for p, e in rrd.entities.items() if not e.static or e.rows}
+    assert len(temporal) >= 15
+    for path, e in temporal.items():
+        assert e.timelines <= {CAPTURE_TIME, "frame"} and CAPTURE_TIME in e.timelines, (path, e.timelines)
+        t = e.times[CAPTURE_TIME]
+        assert len(t) == e.rows and first <= t[0] and t[-1] <= last, (path, t[0], t[-1], first, last)
+    # Camera frame k at its header stamp; BEV, cost maps, plans and current latent points at the reviewed frames'.
+    assert rrd.entities["/camera/image"].times[CAPTURE_TIME] == cam[::summary.camera_stride]
+    at_review = [cam[k] for k in summary.review_frames]
+    for path in ("/bev/image", "/cost/patern_minus/image", "/cost/patern_plus/image", "/plan/patern_minus/chosen",
+                 "/plan/patern_plus/command", "/plan/goal", "/world/robot", "/latent/patern_plus/phi_pro/current"):
+        assert rrd.entities[path].times[CAPTURE_TIME] == at_review, path
+    # The time series at the samples' or frames' stamps: the same axis as the frames, not rerun's wall clock.
+    assert rrd.entities["/timeseries/speed"].times[CAPTURE_TIME] == cam
+    span = rrd.entities["/timeseries/u_vis/patern_plus"].times[CAPTURE_TIME]
+    assert (span[-1] - span[0]) / 1e9 <= summary.duration_s
+
+
+def test_a_no_match_cluster_is_shown_with_the_command_that_answers_it(reviewed, fake_plus):
+    summary, rrd, _ = reviewed
+    grid = rrd.entities["/clusters/patern_plus/novel-2"]  # the fake PATERN⁺'s no_match cluster, 2.6-3.5 s
+    assert grid.static and "Image" in grid.archetypes
+    [(cluster, n, command)] = summary.pending
+    assert cluster == "novel-2" and 0 < n <= summary.n_samples
+    assert command.startswith(f"workbench label {fake_plus} --cluster novel-2 --as TERRAIN")
+    assert "concrete, grass, marble_rocks" in command and command in summary.describe()
 
 
 def test_frame_counts_match_the_source(reviewed, walk):

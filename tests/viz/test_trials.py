@@ -52,7 +52,8 @@ def test_trials_are_logged_per_env_method_and_trial(tmp_path):
     for path in ("camera", "bev/image", "bev/cost"):
         ent = e[f"/eval/env1/patern-/trial_0/{path}"]
         assert ent.archetypes == {"EncodedImage"} and ent.sequence["step"] == [0, 1, 2]
-        assert {"step", "sim_time"} <= ent.timelines  # (rerun adds its wall-clock log_time)
+        assert ent.timelines == {"step", "sim_time"}  # rerun's wall-clock log_time is off
+        assert ent.times["sim_time"] == [0, 400_000_000, 800_000_000]  # step k at 0.4 k s of its trial
     for path in ("world/path", "world/chosen", "world/candidates"):
         assert e[f"/eval/env1/geometric/trial_0/{path}"].rows == 3
     assert not any(p.startswith("/eval/env1/geometric/trial_0/bev") for p in e)  # no camera for the geometric planner

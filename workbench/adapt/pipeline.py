@@ -1,4 +1,5 @@
-"""PATERN⁺: novelty on new data, clusters of its feel, extrapolated preferences, and the visual side retrained."""
+"""PATERN⁺: novelty on new data, clusters of its feel, extrapolated preferences (or an operator's answers), and the
+visual side retrained."""
 
 from __future__ import annotations
 
@@ -12,9 +13,10 @@ import numpy as np
 
 from ..datasets import load as load_dataset
 from ..errors import WorkbenchError
+from ..hashing import sha256
 from ..models import load as load_model
 from ..models import metrics as M
-from ..models.data import check_schema, labeled_data
+from ..models.data import check_schema, dataset_ref, labeled_data
 from ..models.meta import (
     Adaptation,
     ClusterReport,
@@ -22,12 +24,14 @@ from ..models.meta import (
     LatentCluster,
     ModelMeta,
     NovelSource,
+    OperatorAnswer,
     OutOfSample,
     TimeRange,
 )
 from ..models.model import PaternModel
 from ..models.preferences import Preferences
 from ..models.training import TrainingData, config_of, split, train
+from . import answers as A
 from . import novelty as N
 from .clustering import ClusterConfig, cluster, feel_coordinates
 from .extrapolate import FeelReference, decide
@@ -66,10 +70,13 @@ class AdaptConfig:
 
 def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfig, *,
           log: Callable[[str], None] | None = None, retrain: bool = True, heldout: list[str] | None = None,
-          truth: Preferences | None = None) -> tuple[PaternModel | None, AdaptReport]:
+          truth: Preferences | None = None, answers: list[OperatorAnswer] | None = None,
+          digests: list[str] | None = None) -> tuple[PaternModel | None, AdaptReport]:
     """(PATERN⁺, or None when nothing is novel or nothing could be extrapolated, the report).
     `retrain=False` stops after the decisions (a dry run). `heldout`: labeled datasets adaptation never sees, on
-    which both models are measured by the `truth` ranking (out-of-sample metrics)."""
+    which both models are measured by the `truth` ranking (out-of-sample metrics). `answers`: an operator's, which
+    replace the decisions for their clusters (`workbench label`). `digests`: the novel sources' sha256 as a model
+    recorded them; a source of other bytes is refused."""
     if not cfg.mu > 0:
         raise WorkbenchError(f"the extrapolation threshold mu must be positive, not {cfg.mu}")
     if heldout and truth is None:
@@ -88,6 +95,10 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     cal = N.calibrate(base, known_before, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)
     with tempfile.TemporaryDirectory(prefix="workbench-adapt-") as tmp:
         novel = load_novel(sources, base, Path(tmp))
+    for src, got, want in zip(sources, novel.digests, digests or []):
+        if got != want:
+            raise WorkbenchError("not the novel source the model was adapted on (its sha256 differs from the one "
+                                 "model.json records)", src)
     d = novel.data
     before = N.scores(base, d.patches, d.views, d.features, cal)
     flagged = N.flag(before, cal, d.source, d.time_s, cfg.novelty, cfg.rule)
@@ -114,12 +125,9 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     labels, how = cluster(feel_coordinates(before.phi_pro[idx], x[idx] / feel.scale), cfg.clusters, cfg.seed)
     report.clustering = how
     report.n_noise = int((labels < 0).sum())
-    rank = prefs.rank
-    groups = [list(g) for g in prefs.order]
     known_pro = base.meta.clusters_in("pro")
-    new_labels = np.array([""] * len(d.source), dtype=object)
-    for c in range(labels.max() + 1):
-        members = idx[labels == c]
+    members_of = [idx[labels == c] for c in range(labels.max() + 1)]
+    for c, members in enumerate(members_of):
         dec = decide(before.phi_pro[members], x[members], known_pro, feel, cfg.mu, cfg.guard)
         name = f"novel-{c + 1}≈{dec.assigned_terrain}" if dec.assigned_terrain else f"novel-{c + 1}"
         mask = np.zeros(len(d.source), bool)
@@ -131,13 +139,15 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
             vis_distance_mean=float(before.vis_distance[members].mean()), nearest_known=dec.nearest_known,
             distance=dec.distance, threshold=cfg.mu, distances=dec.distances, feature_distance=dec.feature_distance,
             feature_guard=dec.feature_guard, decision=dec.decision, decided_by=dec.decided_by,
-            assigned_terrain=dec.assigned_terrain,
-            assigned_rank=(rank[dec.assigned_terrain] + 1) if dec.assigned_terrain else None, reason=dec.reason))
-        if dec.assigned_terrain:
-            new_labels[members] = name
-            groups[rank[dec.assigned_terrain]].append(name)
+            assigned_terrain=dec.assigned_terrain, reason=dec.reason))
+    plus_prefs = A.apply(report.clusters, prefs, list(answers or []))  # names and ranks the clusters
+    report.answers = list(answers) if answers else None
+    new_labels = np.array([""] * len(d.source), dtype=object)
+    for placed, members in zip(report.clusters, members_of):
+        if placed.assigned_rank is not None:
+            new_labels[members] = placed.name
     report.needs_operator_label = [c.name for c in report.clusters if c.decision == "no_match"]
-    extrapolated = new_labels != ""
+    extrapolated = new_labels != ""  # or labeled by the operator
     if cfg.keep_familiar:
         familiar = _familiar(before.phi_pro, ~flagged, known_pro, cfg.mu)
         new_labels[familiar != ""] = familiar[familiar != ""]
@@ -151,10 +161,10 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
                        np.concatenate([kdata.labels, new_labels[use].astype(str)]),
                        np.concatenate([kdata.source, d.source[use] + kdata.source.max() + 1]),
                        np.concatenate([kdata.time_s, d.time_s[use]]))
-    plus_prefs = Preferences(tuple(tuple(g) for g in groups))
     b = base.meta
+    # The known datasets it retrains on (the base's own, unless adapt was given others).
     draft = ModelMeta(preferences=plus_prefs.to_json(), feature_names=b.feature_names, stage="patern+",
-                      datasets=b.datasets, feature_groups=b.feature_groups, patch=b.patch,
+                      datasets=[dataset_ref(k) for k in known], feature_groups=b.feature_groups, patch=b.patch,
                       ingest_config=b.ingest_config, preferences_file=b.preferences_file,
                       base_preferences=prefs.to_json())
     plus = train(agg, draft, tcfg, log=log, base=base)
@@ -163,7 +173,7 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     after = N.scores(plus, d.patches, d.views, d.features, cal_after)
     flagged_after = N.flag(after, cal_after, d.source, d.time_s, cfg.novelty, cfg.rule)
     ranks_novel = np.array([plus_prefs.rank[t] for t in new_labels[use]])
-    ranks_known = np.array([rank[t] for t in kdata.labels[va]])
+    ranks_known = np.array([plus_prefs.rank[t] for t in kdata.labels[va]])
     r = np.concatenate([ranks_novel, ranks_known])
 
     def in_sample(sc: N.Scores, ksc: N.Scores, fl: np.ndarray) -> InSampleMetrics:
@@ -176,12 +186,14 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     report.retrained = True
     if report.metrics_out_of_sample is not None and held is not None:
         report.metrics_out_of_sample.after = metrics_of(plus, held, cfg.novelty, cal_after, cfg.rule)
+        report.metrics_out_of_sample.truth = held.truth.to_json()  # so that `label` can measure its model alike
     plus.meta.adaptation = Adaptation(
         base_model=model_path, calibration=report.calibration, clusters=report.clusters, base_metrics=b.metrics,
         novel_sources=[NovelSource(n, h) for n, h in zip(sources, novel.digests)], mu=cfg.mu, rule=cfg.rule,
         feature_guard=cfg.guard, keep_familiar=cfg.keep_familiar, familiar=report.familiar or {},
         metrics_before=report.metrics_before, metrics_after=report.metrics_after,
-        metrics_out_of_sample=report.metrics_out_of_sample)
+        metrics_out_of_sample=report.metrics_out_of_sample, seed=cfg.seed, base_sha256=sha256(model_path),
+        answers=list(answers or []))
     return plus, report
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..models.meta import CalibrationRecord, ClusterReport, InSampleMetrics, OutOfSample, TimeRange
+from ..models.meta import CalibrationRecord, ClusterReport, InSampleMetrics, OperatorAnswer, OutOfSample, TimeRange
 
 SIGNAL_NAMES = {"utility_gap": "utility gap", "vis_distance": "Φ_vis distance"}
 
@@ -43,6 +43,7 @@ class AdaptReport:
     retrained: bool | None = None
     metrics_before: InSampleMetrics | None = None
     metrics_after: InSampleMetrics | None = None
+    answers: list[OperatorAnswer] | None = None  # an operator's, that replaced decisions (`workbench label`)
 
 
 def format_report(report: AdaptReport) -> str:

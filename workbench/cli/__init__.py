@@ -9,7 +9,7 @@ import sys
 
 from .. import __version__
 from ..errors import WorkbenchError
-from . import data, evaluate, learn, review
+from . import data, evaluate, export, learn, review
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_parsers(sub)
     review.add_parsers(sub)
     evaluate.add_parsers(sub)
+    export.add_parsers(sub)
     return p
 
 

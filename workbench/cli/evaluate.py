@@ -9,7 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..errors import WorkbenchError
-from ..evaluate.names import CROSS_WORLD, ENVS, METHODS
+from ..evaluate.names import COST_BACKENDS, CROSS_WORLD, ENVS, METHODS
 from ..files import check_out, write_text
 from .common import command, output_flags, progress_bar
 
@@ -41,6 +41,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--ablations", action="store_true",
                    help="also score PATERN⁺ with each deviation from the paper undone: rule=paper, no feature "
                         "guard, no keep_familiar, no f_pro jitter (a row each)")
+    e.add_argument("--cost-backend", choices=COST_BACKENDS, default="torch",
+                   help="the learned methods' cost maps in the scored trials: torch (default, the model) or onnx "
+                        "(each model exported with `workbench export` to WORK/exports/ and run in onnxruntime)")
     output_flags(e, force="overwrite --json, --csv and --rrd", quiet="no progress")
 
 
@@ -94,7 +97,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if Path(args.work).exists() and not Path(args.work).is_dir():
         raise WorkbenchError("--work must be a folder (or absent), not a file", args.work)
     cfg = EvaluateConfig(seed=args.seed, world_seed=args.world_seed, adapt_world_seed=args.adapt_world_seed,
-                         ablations=args.ablations)
+                         ablations=args.ablations, cost_backend=args.cost_backend)
     cfg = quick(cfg) if args.quick else cfg
     if args.trials is not None:
         cfg = replace(cfg, trials=args.trials)

@@ -1,4 +1,5 @@
-"""`train` (PATERN⁻ from labeled datasets and a ranking) and `adapt` (PATERN⁺ from new, unlabeled data)."""
+"""`train` (PATERN⁻ from labeled datasets and a ranking), `adapt` (PATERN⁺ from new, unlabeled data) and `label`
+(an operator's answer for a cluster of a PATERN⁺)."""
 
 from __future__ import annotations
 
@@ -55,6 +56,28 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                    help="do not hash the datasets' patches.npy against info.json (for a big dataset you trust; "
                         "sizes and the other files' hashes are still checked)")
     output_flags(a, force="overwrite --out; write it even if nothing is novel", quiet="no progress")
+
+    lb = command(sub, cmd_label, help="PATERN⁺ with an operator's answer for one of its novel clusters")
+    lb.add_argument("model", metavar="MODEL_PLUS", help="a PATERN⁺ model folder (from adapt, or from label)")
+    lb.add_argument("--cluster", required=True, metavar="NAME",
+                    help="the cluster: its name as adapt reported it (novel-4, novel-2≈grass) or its novel-K id")
+    lb.add_argument("--as", dest="terrain", metavar="TERRAIN",
+                    help="it ranks as this known terrain of the ranking; it is named novel-K=TERRAIN")
+    lb.add_argument("--rank", type=int, metavar="N",
+                    help="it joins rank group N of the model's ranking (1 = most preferred; the number of groups + 1: "
+                         "a new least-preferred group of its own); it keeps the name novel-K")
+    lb.add_argument("--out", required=True, help="PATERN⁺ model folder to create")
+    lb.add_argument("--by", help="who answers, recorded in model.json (default: $USER, else \"operator\")")
+    lb.add_argument("--known", nargs="+", metavar="DATASET",
+                    help="the model's known datasets where they are now, if moved (in model.json's order)")
+    lb.add_argument("--novel", nargs="+", metavar="SOURCE",
+                    help="its novel sources where they are now, if moved (in model.json's order)")
+    lb.add_argument("--base", metavar="MODEL", help="its base model (PATERN⁻) where it is now, if moved")
+    lb.add_argument("--report", help="also write the re-run's adapt report as JSON here")
+    lb.add_argument("--no-verify", action="store_true",
+                    help="do not hash the datasets' patches.npy against info.json (their sha256 as the model "
+                         "recorded them is still checked)")
+    output_flags(lb, force="overwrite --out if it exists", quiet="no progress")
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -126,6 +149,32 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         plus.save(out, force=args.force)
         print(f"wrote {out} (PATERN⁺)")
     return _write_report(args, report)
+
+
+def cmd_label(args: argparse.Namespace) -> int:
+    """Give one novel cluster of a PATERN⁺ model an operator's answer, for a cluster adapt reported no_match or to
+    correct an extrapolated one: --as TERRAIN (it ranks as that known terrain) or --rank N (it joins rank group N,
+    1 = most preferred; the number of groups + 1 makes a new least-preferred group).
+
+    The adaptation is re-run from what model.json records (base model, known datasets, novel sources, μ, rule,
+    seed; each checked by its sha256) with the operator's answers, earlier ones kept, in place of those decisions:
+    the answered cluster is retrained with its new rank as adapt retrains an extrapolated one."""
+    from ..adapt.label import default_by, format_label, label
+    from ..datasets.checksums import full_verification
+
+    if (args.terrain is None) == (args.rank is None):
+        raise WorkbenchError("give the cluster's answer as exactly one of --as TERRAIN or --rank N")
+    out = Path(args.out)
+    check_out(out, args.force, replaceable=lambda p: (p / "model.json").is_file(), what="model")
+    if args.report:
+        check_out(Path(args.report), True, file=True)
+    with full_verification(not args.no_verify):
+        result = label(args.model, args.cluster, terrain=args.terrain, rank=args.rank, by=args.by or default_by(),
+                       known=args.known, novel=args.novel, base=args.base, log=None if args.quiet else _log)
+    print(format_label(result))
+    result.model.save(out, force=args.force)
+    print(f"wrote {out} (PATERN⁺)")
+    return _write_report(args, result.report)
 
 
 def _write_report(args: argparse.Namespace, report: AdaptReport) -> int:

@@ -12,7 +12,7 @@ import numpy as np
 from ..geometry import planar_pose
 from ..models.model import PaternModel
 from ..plan.bev import BevConfig, BevProjector
-from ..plan.costmap import CostMap, CostMapConfig, cost_map, tile_valid_fraction
+from ..plan.costmap import CostBackend, CostMap, CostMapConfig, TorchCosts, tile_valid_fraction
 from ..plan.costtogo import CostToGo
 from ..plan.dwa import Plan, PlannerConfig, per_metre, plan, rollout
 from ..plan.grid import CostGrid
@@ -88,9 +88,11 @@ class StepRecorder(Protocol):
 
 
 def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: LoopConfig | None = None,
-              recorder: StepRecorder | None = None, label: tuple[str, str, int] = ("", "", 0)) -> Trial:
+              recorder: StepRecorder | None = None, label: tuple[str, str, int] = ("", "", 0),
+              costs: CostBackend | None = None) -> Trial:
     """Drive from the course's start (jittered by `seed`) to its goal; `model` None is the geometric planner
-    (J_P = 0). `recorder` is told every step, under `label` (method, environment, trial)."""
+    (J_P = 0). `recorder` is told every step, under `label` (method, environment, trial). `costs` computes each
+    frame's cost map (default: `model` in torch; an exported artifact's in onnxruntime)."""
     cfg = cfg or LoopConfig()
     world, start, goal, rig = course.world, course.start, course.goal, course.rig
     rng = np.random.default_rng(seed)
@@ -123,6 +125,7 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
         renderer = Renderer(world, rig, course.light, h, np.arange(n_max + 1) * cfg.control_dt, rng)
         proj = BevProjector(rig.camera(), planar_pose(0, 0, 0, h) @ rig.t_body_optical(h), cfg.bev)
         frac = tile_valid_fraction(proj.valid, cfg.costmap)
+        costs = costs or TorchCosts(model)
         unknown = cfg.costmap.unknown_cost
     one_step = replace(cfg.planner, horizon_s=cfg.control_dt, n_points=2)  # executing a command is an arc too
     v = w = 0.0
@@ -133,12 +136,12 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
     for k in range(n_max):
         frame = bev = cmap = None
         if model is not None:
-            assert renderer is not None and proj is not None  # made above for a model
+            assert renderer is not None and proj is not None and frac is not None and costs is not None  # made above
             # Through JPEG as the recordings are: the model was trained on decoded frames.
             jpeg = renderer.encode(renderer.render(k, x, y, yaw, v))
             frame = np.asarray(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
             bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
-            cmap = cost_map(model, bev, proj, cfg.costmap, frac)
+            cmap = costs(bev, proj, cfg.costmap, frac)
             grid.update(cmap, x, y, yaw)
             ctg.solve(np.asarray(per_metre(grid.cost, cfg.planner)), blocked, goal)
         cost_at = None if model is None else (lambda xy: grid.lookup(xy, unknown))

@@ -11,4 +11,6 @@ ABLATIONS = {"patern+/rule=paper": "PATERN⁺ rule=paper", "patern+/no_guard": "
 CROSS_WORLD = "patern+/other_world"
 ROWS = (*METHODS, *ABLATIONS, CROSS_WORLD)  # every row a table can have, in print order
 ROW_NAMES = {**METHOD_NAMES, **ABLATIONS, CROSS_WORLD: "PATERN⁺ adapted in another world"}
+# `evaluate --cost-backend`: the learned methods' cost maps from the model in torch, or from its exported ONNX graph.
+COST_BACKENDS = ("torch", "onnx")
 DEGENERATE_SPREAD = 0.02  # a cost model whose per-terrain mean costs span less than this is a constant

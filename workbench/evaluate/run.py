@@ -13,10 +13,13 @@ import numpy as np
 
 from .. import __version__
 from ..errors import WorkbenchError
+from ..export.runtime import OnnxCosts, onnx_costs
+from ..export.sessions import require_onnx
 from ..models.preferences import Preferences
+from ..plan.costmap import CostBackend
 from .closed_loop import LoopConfig, StepRecorder, run_trial
 from .metrics import trial_metrics
-from .names import ABLATIONS, CROSS_WORLD
+from .names import ABLATIONS, COST_BACKENDS, CROSS_WORLD
 from .reference import ReferenceConfig
 from .suite import Suite, SuiteConfig
 from .tables import ENVS, METHODS, Results
@@ -32,6 +35,9 @@ class EvaluateConfig:
     adapt_world_seed: int | None = None
     ablations: bool = False  # also score PATERN⁺ with each deviation from the paper undone (its own rows)
     route_fraction: float = 1.0  # start at most this fraction from the end of each route (1: the full route)
+    # The scored trials' cost maps: "torch" (the model) or "onnx" (its `workbench export` artifact in onnxruntime,
+    # written to WORK/exports/). PATERN⁻'s deployments that PATERN⁺ adapts on always drive in torch.
+    cost_backend: str = "torch"
     loop: LoopConfig = field(default_factory=LoopConfig)
     suite: SuiteConfig = field(default_factory=SuiteConfig)
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
@@ -41,6 +47,8 @@ class EvaluateConfig:
             raise WorkbenchError(f"trials must be at least 1, not {self.trials}")
         if not 0.1 <= self.route_fraction <= 1:
             raise WorkbenchError(f"route_fraction must be in [0.1, 1], not {self.route_fraction:g}")
+        if self.cost_backend not in COST_BACKENDS:
+            raise WorkbenchError(f"cost backend must be one of {', '.join(COST_BACKENDS)}, not {self.cost_backend!r}")
         if self.world_seed < 0 or (self.adapt_world_seed is not None and self.adapt_world_seed < 0):
             raise WorkbenchError("world_seed and adapt_world_seed must be non-negative")
         if self.adapt_world_seed == self.world_seed:
@@ -74,6 +82,8 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         raise WorkbenchError(f"unknown method or environment: {', '.join(unknown)}")
     cross = cfg.adapt_world_seed is not None
     todo = cells(envs, methods, cfg.ablations, cross)
+    if cfg.cost_backend == "onnx":
+        require_onnx()  # before any work
     t0 = time.perf_counter()
     suite = Suite(work, model_path, known, truth, cfg.suite, cfg.loop, log)  # checks the inputs before any work
     worlds = {e: build(e, cfg.world_seed, truth, cfg.route_fraction, cfg.reference) for e in envs}
@@ -83,6 +93,7 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         for w in worlds.values():
             recorder.world(w.key, w.sim.world, w.reference)
     results, n_done, total = Results(), 0, len(todo) * cfg.trials
+    exports: dict[str, CostBackend] = {}
     for env, row in todo:
         world: EvalWorld = worlds[env]
         method, adapt_world = ("patern+", others[env]) if row == CROSS_WORLD else (row, world)
@@ -90,9 +101,13 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         if model is not None and suite.provenance[suite.name(method, adapt_world)]["degenerate"]:
             results.mark_degenerate(row, env)
         sim = world.sim
+        name = suite.name(method, adapt_world)
+        if model is not None and cfg.cost_backend == "onnx" and name not in exports:
+            exports[name] = onnx_costs(suite.folders[name], work / "exports" / name)  # the exported files drive
+        costs = exports.get(name) if model is not None else None
         for k in range(cfg.trials):
             trial = run_trial(world.course, model, seed=hash_seed(cfg.seed, k), cfg=cfg.loop, recorder=recorder,
-                              label=(_entity(row), env, k))
+                              label=(_entity(row), env, k), costs=costs)
             # Scored from the trial's own jittered start, against the reference from there.
             results.add(row, env, trial_metrics(trial.path, world.reference_from(trial.start), sim.world,
                                                 world.rank, trial.reached_goal, trial.duration_s, goal=world.goal))
@@ -107,6 +122,8 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         "worlds": {e: _world_json(w) for e, w in worlds.items()},
         "adapt_worlds": {e: _world_json(w) for e, w in others.items()},
         "models": suite.provenance,
+        "exports": {n: {"folder": str(b.folder), "bev_cost_sha256": b.meta["graphs"]["bev_cost"]["sha256"]}
+                    for n, b in exports.items() if isinstance(b, OnnxCosts)},
         "wall_s": round(time.perf_counter() - t0, 1),
     }
     return results, provenance

@@ -78,6 +78,7 @@ class Suite:
         # (labels, patches, views) the cost spread is measured on, loaded on first use
         self._probe: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.provenance: dict[str, dict] = {}
+        self.folders: dict[str, Path] = {}  # model name -> the folder it was loaded from (what `export` reads)
         self.inputs = {"model": sha256(model_path), "known": [sha256(k) for k in known], "suite": asdict(cfg),
                        "truth": truth.to_json(), "workbench": __version__}
 
@@ -112,6 +113,7 @@ class Suite:
                 model = {"rca": self._rca, "fully_supervised": self._supervised}[method]()
             self.provenance.setdefault(name, {}).update(self._spread(model))
             self._models[name] = model
+            self.folders[name] = Path(self.model_path) if method == "patern-" else self.work / "models" / name
         return self._models[name]
 
     @staticmethod

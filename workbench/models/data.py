@@ -1,10 +1,11 @@
-"""What models are made from: labeled datasets checked against a ranking, the provenance a model records of them,
-and the checks that new data fits a model (its feature schema, patch geometry and ingest configuration)."""
+"""What models are made from: labeled datasets checked against a ranking, the provenance a model records of them
+(and finding those inputs again), and the checks that new data fits a model (features, patches, ingest)."""
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from ..datasets.reader import Dataset
 from ..errors import WorkbenchError
 from ..hashing import sha256
 from ..ingest.config import IngestConfig
-from .meta import DatasetRef, ModelMeta
+from .meta import Adaptation, DatasetRef, ModelMeta
 from .model import PaternModel
 from .preferences import Preferences
 from .training import TrainConfig, TrainingData, train
@@ -39,10 +40,35 @@ def check_finite(features: np.ndarray, where: object) -> None:
 
 def provenance(paths: Sequence[str], ds: Dataset, preferences: Preferences, stage: str) -> ModelMeta:
     """The metadata a model starts from: its ranking, the datasets (with their hashes) and how they were made."""
-    refs = [DatasetRef(str(p), sha256(p), int(load(p).info.n_samples)) for p in paths]
+    refs = [dataset_ref(p) for p in paths]
     return ModelMeta(preferences=preferences.to_json(), feature_names=list(ds.feature_names), stage=stage,
                      datasets=refs, feature_groups=dict(ds.info.features.groups), patch=ds.info.patch.to_dict(),
                      ingest_config=ds.info.config)  # so that recordings given later (adapt) are ingested alike
+
+
+def dataset_ref(path: str | Path) -> DatasetRef:
+    """What a model records of a dataset it is made from."""
+    return DatasetRef(str(path), sha256(path), int(load(path).info.n_samples))
+
+
+def find_dataset(ref: DatasetRef, at: str | Path | None = None) -> tuple[Path | None, str]:
+    """The dataset a model recorded, where model.json says it is (`load` resolved that from the model folder) or
+    `at`: (its folder, "") when it is there and holds the very bytes the model saw, else (None, why), naming the
+    path. A dataset of other bytes is not the model's data, whatever its name."""
+    path = Path(ref.path if at is None else at)
+    if not (path / "info.json").is_file():
+        return None, f"{path}: not found"
+    if sha256(path) != ref.sha256:
+        return None, f"{path}: not the dataset the model saw (its sha256 differs from the one model.json records)"
+    return path, ""
+
+
+def is_base(adaptation: Adaptation, model_path: str | Path) -> bool:
+    """Whether the model folder at `model_path` is the base this adaptation started from: by its bytes where they
+    were recorded (the base may have moved), else by its resolved path."""
+    if adaptation.base_sha256 is not None:
+        return Path(model_path).is_dir() and sha256(model_path) == adaptation.base_sha256
+    return Path(adaptation.base_model).resolve() == Path(model_path).resolve()
 
 
 def labeled_data(paths: Sequence[str], prefs: Preferences, prefs_path: object) -> tuple[TrainingData, ModelMeta]:

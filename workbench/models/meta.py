@@ -3,6 +3,8 @@ PATERN⁺, the adaptation that made it; typed here, written with the documented 
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -50,7 +52,7 @@ class TimeRange:
 class ClusterReport:
     """One cluster of visually novel samples and what adaptation decided for it."""
 
-    name: str  # novel-K, or novel-K≈terrain when extrapolated
+    name: str  # novel-K; novel-K≈terrain when extrapolated, novel-K=terrain when an operator labeled it so
     sources: list[str]
     time_ranges: list[TimeRange]
     n_samples: int
@@ -62,11 +64,12 @@ class ClusterReport:
     distances: dict[str, float]  # to every known terrain, in Φ_pro
     feature_distance: float  # of the mean features from the nearest terrain's, in its spread
     feature_guard: float  # the limit on feature_distance
-    decision: str  # "extrapolated" or "no_match"
+    decision: str  # "extrapolated", "no_match" or "labeled" (an operator's answer, `workbench label`)
     assigned_terrain: str | None = keep_none()
     assigned_rank: int | None = keep_none()  # 1 = most preferred
     reason: str = ""
-    decided_by: str = ""  # the test that decided ("mu", "feature_guard", "mu+feature_guard"); absent before 0.1
+    # The test that decided ("mu", "feature_guard", "mu+feature_guard") or "operator"; absent before 0.1
+    decided_by: str = ""
 
 
 @dataclass
@@ -95,6 +98,7 @@ class OutOfSample:
     before: HeldOutMetrics
     after: HeldOutMetrics | None = None
     scope: str = "out-of-sample"
+    truth: list[list[str]] | None = None  # the true ranking measured by (absent before `label` re-measured it)
 
 
 @dataclass
@@ -107,6 +111,18 @@ class CalibrationRecord:
 class NovelSource:
     source: str
     sha256: str
+
+
+@dataclass
+class OperatorAnswer:
+    """An operator's answer for one novel cluster (`workbench label`): a known terrain's rank, or a rank group."""
+
+    cluster: str  # novel-K, as adaptation numbered it
+    terrain: str | None = keep_none()  # --as: it ranks as this known terrain
+    rank: int | None = keep_none()  # --rank: the rank group it joined (1 = most preferred) of the ranking then
+    by: str = "operator"
+    replaced: str = ""  # the cluster's name before the answer, e.g. novel-2≈grass
+    replaced_decision: str = ""  # and its decision: extrapolated, no_match or labeled
 
 
 @dataclass
@@ -126,6 +142,9 @@ class Adaptation:
     metrics_before: InSampleMetrics | None = None
     metrics_after: InSampleMetrics | None = None
     metrics_out_of_sample: OutOfSample | None = None
+    seed: int = 0  # of clustering and retraining (absent before `label`: adapt's default)
+    base_sha256: str | None = None  # of the base model's folder (absent before `label`)
+    answers: list[OperatorAnswer] = field(default_factory=list)  # the operator's, in the order given
 
 
 @dataclass
@@ -155,3 +174,37 @@ class ModelMeta:
     def clusters_in(self, space: str) -> dict[str, LatentCluster]:
         """The known terrains' clusters in Φ_`space` ("vis" or "pro"), empty if none were recorded."""
         return self.clusters.get(space, {})
+
+
+def relocated(meta: ModelMeta, move: Callable[[str, bool], str]) -> ModelMeta:
+    """A copy of `meta` with every path it records of its inputs passed through `move(path, optional)`: the datasets,
+    the ranking's file and, for a PATERN⁺, its base model, novel sources (also inside the clusters'
+    SOURCE:recording names) and held-out datasets. `save` and `load` use it to keep them relative to the model
+    folder on disk. `optional`: the ranking's "file" may be a description instead (`evaluate` trains from one)."""
+    m = copy.deepcopy(meta)
+    for d in m.datasets:
+        d.path = move(d.path, False)
+    if m.preferences_file is not None:
+        m.preferences_file = move(m.preferences_file, True)
+    ad = m.adaptation
+    if ad is None:
+        return m
+    ad.base_model = move(ad.base_model, False)
+    moved = {s.source: move(s.source, False) for s in ad.novel_sources}
+    for s in ad.novel_sources:
+        s.source = moved[s.source]
+
+    def rename(name: str) -> str:  # SOURCE, or SOURCE:recording inside a multi-recording dataset
+        for old in sorted(moved, key=len, reverse=True):
+            if name == old or name.startswith(old + ":"):
+                return moved[old] + name[len(old):]
+        return name
+
+    for c in ad.clusters:
+        c.sources = [rename(s) for s in c.sources]
+        for t in c.time_ranges:
+            t.source = rename(t.source)
+    if ad.metrics_out_of_sample is not None:
+        for d in ad.metrics_out_of_sample.datasets:
+            d.path = move(d.path, False)
+    return m

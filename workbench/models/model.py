@@ -17,13 +17,16 @@ from safetensors.torch import load_file, save_file
 from ..errors import WorkbenchError
 from ..files import atomic_output, check_out
 from ..records import RecordError, from_json, to_json
-from .meta import ModelMeta
+from .meta import ModelMeta, relocated
 from .networks import Architecture, ProprioEncoder, Utility, VisualEncoder
 from .preferences import Preferences, parse
 
 FORMAT = "workbench-model"
 VERSION = 2  # 2: f_vis gained vis_pool / vis_padding (version-1 models load with the layout they had)
 META_FILE, WEIGHTS_FILE = "model.json", "model.safetensors"
+# model.json's "paths": the input paths it records are relative to the model folder, so that a model and its data
+# moved together, or read from another directory, still find each other. Absent: as the command was given them.
+MODEL_RELATIVE = "relative to the model folder"
 _NETS = ("f_vis", "f_pro", "u_vis", "u_pro")
 
 
@@ -108,8 +111,9 @@ class PaternModel:
             # bytes of equal weights differ between runs (model.json says what the file is).
             save_file(tensors, str(tmp / WEIGHTS_FILE), metadata={"format": "pt"})
             os.chmod(tmp / WEIGHTS_FILE, 0o644)  # safetensors writes 0600; the model is meant to be shared
-            meta = dict(to_json(self.meta), format=FORMAT, version=VERSION, architecture=asdict(self.arch),
-                        n_features=self.n_features,
+            on_disk = relocated(self.meta, lambda p, optional: _to_disk(p, path, optional))
+            meta = dict(to_json(on_disk), format=FORMAT, version=VERSION, paths=MODEL_RELATIVE,
+                        architecture=asdict(self.arch), n_features=self.n_features,
                         normalization={"mean": self.mean.tolist(), "std": self.std.tolist()})
             (tmp / META_FILE).write_text(json.dumps(to_json(meta), indent=1, sort_keys=True, allow_nan=False) + "\n")
         return path
@@ -134,6 +138,7 @@ def load(path: str | Path) -> PaternModel:
     if version > VERSION:
         raise WorkbenchError(f"model format version {version} is newer than this workbench reads ({VERSION})", path)
     raw.pop("format")
+    model_relative = raw.pop("paths", None) == MODEL_RELATIVE
     try:
         n_features = raw.pop("n_features")
         # Models written before vis_pool/vis_padding existed had padded convolutions on the full-size patch.
@@ -141,7 +146,8 @@ def load(path: str | Path) -> PaternModel:
         arch_args: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in arch_meta.items()}
         arch = Architecture(**arch_args)
         norm = raw.pop("normalization", None) or {}
-        meta = from_json(ModelMeta, raw, META_FILE)
+        meta = relocated(from_json(ModelMeta, raw, META_FILE),
+                         lambda p, optional: _from_disk(p, path, model_relative, optional))
     except KeyError as e:
         raise WorkbenchError(f"{META_FILE} has no {e.args[0]!r}", path) from None
     except (RecordError, TypeError) as e:
@@ -169,6 +175,32 @@ def load(path: str | Path) -> PaternModel:
     if bad := _non_finite(tensors):
         raise WorkbenchError(f"{WEIGHTS_FILE} holds NaN or infinite weights ({bad})", path)
     return model.eval()
+
+
+def _to_disk(p: str, folder: Path, optional: bool) -> str:
+    """A recorded path (absolute, or relative to the current directory) as model.json keeps it: relative to the
+    model folder. An optional one that is no path here (a description) is kept as it is."""
+    if optional and not os.path.exists(p):
+        return p
+    try:
+        return os.path.relpath(os.path.abspath(p), os.path.abspath(folder))
+    except ValueError:  # on another drive (Windows): only an absolute path reaches it
+        return os.path.abspath(p)
+
+
+def _from_disk(p: str, folder: Path, model_relative: bool, optional: bool) -> str:
+    """A path model.json records, as an absolute path (kept as recorded only where an optional one is no path)."""
+    if os.path.isabs(p):
+        return p
+    beside = os.path.normpath(os.path.join(os.path.abspath(folder), p))
+    if os.path.exists(beside) or model_relative and not optional:
+        return beside  # missing, it is reported so where it is used (`data.find_dataset`)
+    if model_relative:
+        return p  # a description
+    # Written before paths were relative to the model folder: relative to where that command ran, most often
+    # where this one runs.
+    here = os.path.abspath(p)
+    return here if os.path.exists(here) or not optional else p
 
 
 def _non_finite(tensors: dict[str, torch.Tensor]) -> str:

@@ -7,6 +7,7 @@ one fully convolutional pass; `cost_map_per_tile` is the straightforward referen
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -32,7 +33,7 @@ class CostMapConfig:
 class CostMap:
     cost: np.ndarray  # (R, C) float32 exp(-u_vis) per tile; unknown_cost where not valid
     utility: np.ndarray  # (R, C) float32 u_vis per tile; NaN where not valid
-    phi: np.ndarray  # (R, C, 8) float32 φ_vis per tile (computed for every tile)
+    phi: np.ndarray  # (R, C, 8) float32 φ_vis per tile (computed for every tile); (R, C, 0) from an exported graph
     valid: np.ndarray  # (R, C) bool: enough of the tile was seen
     coverage: np.ndarray  # (R, C) float32 fraction of each tile's pixels that were seen
     forward: np.ndarray  # (R,) tile-centre distance ahead of the robot, m
@@ -93,14 +94,20 @@ def extract_tiles(bev: np.ndarray, cfg: CostMapConfig) -> np.ndarray:
     return np.stack([bev[r:r + t, c:c + t] for r in rows for c in cols])
 
 
-def _assemble(model: PaternModel, phi: np.ndarray, frac: np.ndarray, proj: BevProjector,
-              cfg: CostMapConfig) -> CostMap:
+def _centres(proj: BevProjector, cfg: CostMapConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(forward of each tile row's centre, left of each tile column's centre), m."""
     rows, cols = tile_grid(proj.valid.shape, cfg)
-    u = model.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(frac.shape).astype(np.float32)
-    valid = frac >= cfg.min_valid
     half = (cfg.tile_px - 1) / 2.0
     forward, _ = proj.ground(rows + half, np.zeros_like(rows))
     _, left = proj.ground(np.zeros_like(cols), cols + half)
+    return forward, left
+
+
+def _assemble(model: PaternModel, phi: np.ndarray, frac: np.ndarray, proj: BevProjector,
+              cfg: CostMapConfig) -> CostMap:
+    u = model.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(frac.shape).astype(np.float32)
+    valid = frac >= cfg.min_valid
+    forward, left = _centres(proj, cfg)
     return CostMap(cost=np.where(valid, np.exp(-u), cfg.unknown_cost).astype(np.float32),
                    utility=np.where(valid, u, np.nan).astype(np.float32), phi=phi.astype(np.float32), valid=valid,
                    coverage=frac.astype(np.float32), forward=forward, left=left,
@@ -125,3 +132,32 @@ def cost_map_per_tile(model: PaternModel, bev: np.ndarray, proj: BevProjector,
     frac = tile_valid_fraction(proj.valid, cfg)
     phi = model.embed_patches(extract_tiles(bev, cfg)).reshape(*frac.shape, -1)
     return _assemble(model, phi, frac, proj, cfg)
+
+
+def cost_map_of_grid(cost: np.ndarray, frac: np.ndarray, proj: BevProjector, cfg: CostMapConfig) -> CostMap:
+    """The cost map of a tile cost grid computed elsewhere (an exported graph: already unknown_cost where not
+    valid); u_vis is -log(cost), φ_vis is not known there (R, C, 0)."""
+    valid = frac >= cfg.min_valid
+    forward, left = _centres(proj, cfg)
+    with np.errstate(divide="ignore"):  # a cost that underflowed to 0 is an infinite utility, as it was
+        u = np.where(valid, -np.log(cost), np.nan).astype(np.float32)
+    return CostMap(cost=np.asarray(cost, np.float32), utility=u, phi=np.zeros((*frac.shape, 0), np.float32),
+                   valid=valid, coverage=frac.astype(np.float32), forward=forward, left=left,
+                   stride_m=cfg.stride_px / proj.cfg.px_per_m)
+
+
+class CostBackend(Protocol):
+    """What computes the cost map of one BEV made by `proj` (`frac`: its cached `tile_valid_fraction`): the model in
+    torch (`TorchCosts`) or its exported graph in onnxruntime (workbench.export.runtime.OnnxCosts)."""
+
+    def __call__(self, bev: np.ndarray, proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> CostMap: ...
+
+
+@dataclass(frozen=True)
+class TorchCosts:
+    """The default backend: `cost_map` on the model itself."""
+
+    model: PaternModel
+
+    def __call__(self, bev: np.ndarray, proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> CostMap:
+        return cost_map(self.model, bev, proj, cfg, frac)

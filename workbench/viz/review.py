@@ -3,16 +3,18 @@ model or two side by side; the computation is plain functions, the rerun calls s
 
 from __future__ import annotations
 
+import shlex
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from ..adapt import novelty as N
-from ..models.data import check_features, ingest_config_of
+from ..models.data import check_features, ingest_config_of, is_base
 from . import colors
+from .dataset_review import patch_grid
 from .review_log import write_review
-from .review_scene import ReviewConfig, ReviewScene, ReviewSummary, Scored
+from .review_scene import Pending, ReviewConfig, ReviewScene, ReviewSummary, Scored
 from .scene import Known, Reviewed, embed, fit_spaces, known_data, load_models, same_source
 from .source import LogSamples, log_samples, open_source
 
@@ -51,12 +53,35 @@ def score(models: list[Reviewed], samples: LogSamples, time_s: np.ndarray, path:
     return out
 
 
+def pending_labels(models: list[Reviewed], samples: LogSamples, time_s: np.ndarray, path: Path) -> list[Pending]:
+    """Each `no_match` cluster of a reviewed PATERN⁺ that lies in this recording: a grid of its samples' patches
+    and the `workbench label` command that answers for it."""
+    out = []
+    for m in models:
+        ranked = [t for g in (m.model.meta.base_preferences or m.model.meta.preferences) for t in g]
+        for c in m.clusters:
+            if c.decision != "no_match":
+                continue
+            inside = np.zeros(len(samples), bool)
+            for r in c.time_ranges:
+                if same_source(r.source, path):
+                    inside |= (time_s >= r.start_s) & (time_s <= r.end_s)
+            if not inside.any():
+                continue
+            command = shlex.join(["workbench", "label", m.path, "--cluster", c.name, "--as", "TERRAIN", "--by",
+                                  "YOUR_NAME", "--out", f"{m.path.rstrip('/')}-labeled"])
+            command += f"   (TERRAIN: one of {', '.join(ranked)}; or --rank N instead of --as)"
+            out.append(Pending(m.id, c.name, int(inside.sum()), patch_grid(samples.patches[inside],
+                                                                           samples.views[inside]), command))
+    return out
+
+
 def threshold(models: list[Reviewed], known: Known | None, novelty_cfg: N.NoveltyConfig) -> tuple[float | None, str]:
     """τ on (u_vis − u_pro)² of the first model: from a PATERN⁺ model's adaptation (calibrated on its base),
     else calibrated here on the known data."""
     for m in models:
         ad = m.adaptation
-        if ad is not None and Path(ad.base_model).name == Path(models[0].path).name:
+        if ad is not None and is_base(ad, models[0].path):
             return float(ad.calibration.tau_u), f"τ from {m.name}'s adaptation"
     if known is None:
         return None, "no novelty threshold: no known data to calibrate it on"
@@ -90,7 +115,8 @@ def review_recording(source: str, model_paths: list[str], out: str | Path | None
         stretches = [(time_s[a], time_s[b - 1]) for _, a, b in N.stretches(novel, np.zeros(len(novel), int), time_s)
                      if b - a >= ncfg.min_stretch]
         scene = ReviewScene(src=src, samples=samples, time_s=time_s, models=models, scored=scored, projs=projs,
-                            known=known, known_phi=known_phi, tau=tau, stretches=stretches, cfg=cfg, notes=notes)
+                            known=known, known_phi=known_phi, tau=tau, stretches=stretches, cfg=cfg, notes=notes,
+                            pending=pending_labels(models, samples, time_s, src.path))
         return write_review(scene, out, spawn=spawn, progress=progress)
     finally:
         src.rec.close()  # also when something above fails

@@ -18,10 +18,9 @@ from ..plan.costmap import cost_map
 from . import blueprint, colors, frames
 from .review_scene import ReviewScene, ReviewSummary, camera_stride, review_frames
 from .scene import SPACES, log_spaces
-from .sink import RrdSink
+from .sink import CAPTURE_TIME, RrdSink
 
 Color = tuple[int, int, int]
-MODEL_COLORS: list[Color] = [(40, 120, 255), (255, 255, 255), (255, 160, 0)]  # chosen trajectory per model
 
 
 def _ts(t_ns: np.ndarray) -> np.ndarray:
@@ -55,12 +54,24 @@ class _Canvas:
 
 
 def _series(rec: rr.RecordingStream, path: str, t_ns: np.ndarray, frame: np.ndarray, values: np.ndarray, *,
-            name: str, color: Color) -> None:
-    rec.log(path, rr.SeriesLines(names=name, colors=color), static=True)
+            name: str, color: Color, width: float = 1.5) -> None:
+    rec.log(path, rr.SeriesLines(names=name, colors=color, widths=width), static=True)
     if len(values):
-        rec.send_columns(path, indexes=[rr.TimeColumn("log_time", timestamp=_ts(t_ns)),
+        rec.send_columns(path, indexes=[rr.TimeColumn(CAPTURE_TIME, timestamp=_ts(t_ns)),
                                         rr.TimeColumn("frame", sequence=frame)],
                          columns=rr.Scalars.columns(scalars=np.asarray(values, np.float64)))
+
+
+def _top(novelty: np.ndarray, tau: float | None) -> float | None:
+    values = np.concatenate([novelty[np.isfinite(novelty)], [tau] if tau is not None else []])
+    return float(values.max()) if len(values) and values.max() > 0 else None
+
+
+def _bounds(xy: np.ndarray, margin: float) -> tuple[float, float, float, float] | None:
+    if not len(xy):
+        return None
+    (x0, y0), (x1, y1) = xy.min(0) - margin, xy.max(0) + margin
+    return float(x0), float(x1), float(y0), float(y1)
 
 
 def write_review(scene: ReviewScene, out: str | Path | None, *, spawn: bool = False,
@@ -72,7 +83,10 @@ def write_review(scene: ReviewScene, out: str | Path | None, *, spawn: bool = Fa
     reviewed = review_frames(st.camera_t, scene.cfg.rate_hz)
     geo = frames.geometry(src, scene.cfg.scale)
     track = frames.Track.of(st.odom)
-    bp = blueprint.recording([(m.id, m.name) for m in models])
+    whole = track.path_until(st.odom.t[-1]) * [1, -1]
+    bp = blueprint.recording([(m.id, m.short) for m in models],
+                             [(p.entity, f"{p.cluster}: no match — label it") for p in scene.pending],
+                             _top(scene.novelty, scene.tau), _bounds(whole, margin=2.0), geo.size)
     sink = RrdSink(out, "workbench_review", bp, spawn=spawn)
     with sink:
         c = _Canvas(sink.rec, scene, geo, track)
@@ -82,15 +96,16 @@ def write_review(scene: ReviewScene, out: str | Path | None, *, spawn: bool = Fa
             for space in SPACES:
                 c.rec.log(f"latent/{m.id}/{space}/log", rr.Points3D(pr[space](s.phi[space]), colors=s.colors,
                                                                      radii=0.015), static=True)
+        for p in scene.pending:  # static: the operator looks at them whatever the time
+            c.rec.log(p.entity, rr.Image(p.grid), static=True)
         _log_series(c)
         _log_events(c)
-        whole = track.path_until(st.odom.t[-1])
-        c.rec.log("world/recorded_path", rr.LineStrips2D([whole * [1, -1]], colors=(90, 90, 90), radii=0.02),
+        c.rec.log("world/recorded_path", rr.LineStrips2D([whole], colors=(90, 90, 90), radii=0.02),
                   static=True)
         stride, logged = _log_camera(c, reviewed, progress=progress)
         summary = ReviewSummary(str(src.path), (st.end_ns - st.start_ns) / 1e9, len(st.camera_t), stride, logged,
                                 [int(k) for k in reviewed], len(scene.samples), [m.name for m in models], scene.tau,
-                                notes=scene.notes)
+                                notes=scene.notes, pending=[(p.cluster, p.n_samples, p.command) for p in scene.pending])
         summary.bytes = sink.close()
     return summary
 
@@ -102,18 +117,18 @@ def _log_series(c: _Canvas) -> None:
     n_frames = len(cam_t)
     sample_frame = (np.searchsorted(cam_t, samples.t_ns, side="right") - 1).clip(0, max(n_frames - 1, 0))
     for i, (m, s) in enumerate(zip(scene.models, scene.scored)):
-        color = MODEL_COLORS[i % len(MODEL_COLORS)]
-        _series(rec, f"timeseries/u_vis/{m.id}", samples.t_ns, sample_frame, s.u_vis, name=m.name, color=color)
-        _series(rec, f"timeseries/u_pro/{m.id}", samples.t_ns, sample_frame, s.u_pro, name=m.name, color=color)
+        color = colors.model_color(i)
+        _series(rec, f"timeseries/u_vis/{m.id}", samples.t_ns, sample_frame, s.u_vis, name=m.short, color=color)
+        _series(rec, f"timeseries/u_pro/{m.id}", samples.t_ns, sample_frame, s.u_pro, name=m.short, color=color)
     _series(rec, "timeseries/novelty/score", samples.t_ns, sample_frame, scene.novelty,
-            name=f"(u_vis − u_pro)² · {scene.models[0].name}", color=(255, 140, 0))
-    if scene.tau is not None:
+            name=f"(u_vis − u_pro)² · {scene.models[0].short}", color=colors.NOVELTY)
+    if scene.tau is not None:  # on the score's axis, so where the score crosses it reads off the plot
         _series(rec, "timeseries/novelty/threshold", samples.t_ns, sample_frame, np.full(len(samples), scene.tau),
-                name="τ", color=(200, 200, 200))
+                name=f"τ = {scene.tau:.3g}", color=colors.THRESHOLD, width=3.0)
     half = np.int64(0.25e9)
     (x0, x1), (y0, y1) = (v.reshape(2, -1) for v in c.track.pose(np.concatenate([cam_t - half, cam_t + half]))[:2])
     _series(rec, "timeseries/speed", cam_t, np.arange(n_frames), np.hypot(x1 - x0, y1 - y0) / 0.5, name="speed",
-            color=(120, 200, 255))
+            color=colors.SPEED)
 
 
 def _log_events(c: _Canvas) -> None:
@@ -126,7 +141,7 @@ def _log_events(c: _Canvas) -> None:
     events += [e for s in scene.scored for e in s.events]
     for t, level, text in sorted(events, key=lambda e: e[0]):
         t_ns = st.start_ns + int(t * 1e9)
-        c.rec.set_time("log_time", timestamp=np.datetime64(t_ns, "ns"))
+        c.rec.set_time(CAPTURE_TIME, timestamp=np.datetime64(t_ns, "ns"))
         c.rec.set_time("frame", sequence=int(np.searchsorted(cam_t, t_ns, side="right") - 1) if len(cam_t) else 0)
         c.rec.log("events", rr.TextLog(text, level=level))
 
@@ -153,7 +168,7 @@ def _log_camera(c: _Canvas, reviewed: np.ndarray, *, progress: Callable[[float],
         if k % stride and k not in review_set:
             continue
         c.rec.set_time("frame", sequence=k)
-        c.rec.set_time("log_time", timestamp=np.datetime64(int(cam_t[k]), "ns"))
+        c.rec.set_time(CAPTURE_TIME, timestamp=np.datetime64(int(cam_t[k]), "ns"))
         if k % stride == 0:
             img = camera_image(m.msg, ctype)
             if img is not None:
@@ -177,8 +192,7 @@ def _review_frame(c: _Canvas, *, t_ns: int, after: int | None, rgb: np.ndarray) 
     rec.log("bev/image", jpeg(frames.bev_image(geo, bev), cfg.jpeg_quality))
     goal = track.goal(t_ns, cfg.lookahead_m)
     vel = track.velocity(t_ns)
-    rec.log("plan/goal", rr.Points2D([frames.to_pixels(geo, goal)], colors=(255, 0, 255), radii=6,
-                                     labels="goal (4 m along the recorded path)"))
+    rec.log("plan/goal", rr.Points2D([frames.to_pixels(geo, goal)], colors=colors.GOAL, radii=6))
     x, y, yaw = (float(v) for v in track.pose(t_ns))
     rec.log("world/path", rr.LineStrips2D([track.path_until(t_ns) * [1, -1]], colors=(255, 220, 0), radii=0.04))
     rec.log("world/robot", rr.Arrows2D(origins=[[x, -y]], vectors=[[0.6 * np.cos(yaw), -0.6 * np.sin(yaw)]],
@@ -189,14 +203,18 @@ def _review_frame(c: _Canvas, *, t_ns: int, after: int | None, rgb: np.ndarray) 
         cmap = cost_map(m.model, bev, geo.proj, frac=geo.frac)
         p = frames.plan_frame(cmap, goal, vel, cfg.plan_dt)
         rec.log(f"cost/{m.id}/image", jpeg(frames.cost_image(geo, cmap), cfg.jpeg_quality))
-        color = MODEL_COLORS[i % len(MODEL_COLORS)]
+        color = colors.model_color(i)
         pick = frames.pick_arcs(p, cfg.max_arcs)
         rec.log(f"plan/{m.id}/candidates", rr.LineStrips2D(frames.to_pixels(geo, p.arcs[pick, :, :2]),
                                                            colors=(*color, 90), radii=0.6))
         chosen = p.arcs[p.best, :, :2] if p.best >= 0 else np.zeros((0, 2))
-        rec.log(f"plan/{m.id}/chosen", rr.LineStrips2D([frames.to_pixels(geo, chosen)], colors=color, radii=2.5,
-                                                       labels=f"{m.name}: v {p.command[0]:.2f} m/s, "
-                                                              f"ω {p.command[1]:.2f} rad/s"))
+        rec.log(f"plan/{m.id}/chosen", rr.LineStrips2D([frames.to_pixels(geo, chosen)], colors=color, radii=2.5))
+        # The command as a label of its own entity, centred just below the image, where it reads (over the coloured
+        # map it did not, and a corner clipped it). The cost view shows it; the shared BEV view (both models' arcs)
+        # leaves it out so two labels never sit on each other.
+        w, h = geo.size
+        rec.log(f"plan/{m.id}/command", rr.Points2D([[0.5 * w, 1.08 * h]], colors=color, radii=0.5,
+                                                    labels=f"v {p.command[0]:.2f} m/s · ω {p.command[1]:.2f} rad/s"))
         rec.log(f"world/plan/{m.id}", rr.LineStrips2D([to_world(chosen, x, y, yaw) * [1, -1]], colors=color,
                                                       radii=0.04))
         for space in SPACES:
@@ -206,9 +224,15 @@ def _review_frame(c: _Canvas, *, t_ns: int, after: int | None, rgb: np.ndarray) 
 
 def _describe(scene: ReviewScene) -> str:
     lines = [f"# Review of `{scene.src.path}`", "", "Models:"] + [f"- **{m.name}**: `{m.path}`" for m in scene.models]
-    lines += ["", "World view: x right, y up (the odometry frame seen from above).",
+    lines += ["", f"BEV and cost views: magenta dot = the planner's goal, where the robot was "
+              f"{scene.cfg.lookahead_m:g} m further along the recorded path; each model's chosen arc in its colour, "
+              "its command (v, ω) at the arc's end.",
+              "World view: x right, y up (the odometry frame seen from above).",
               "Latent spaces: PCA to 3-D fitted on the known data; grey = log samples, orange = flagged novel, "
               "decision colours = adaptation clusters (magenta: no match), yellow = the current frame's samples."]
+    for p in scene.pending:
+        lines += ["", f"**{p.cluster}** feels like no known terrain ({p.n_samples} samples here; its patches are "
+                  "beside the camera). To answer for it:", "", f"    {p.command}"]
     if scene.notes:
         lines += ["", "Notes:"] + [f"- {n}" for n in scene.notes]
     return "\n".join(lines)

@@ -44,6 +44,22 @@ class Scored:
 
 
 @dataclass
+class Pending:
+    """A cluster of this recording that a PATERN⁺ could not extrapolate: what an operator sees to answer for it,
+    and the command that gives the answer."""
+
+    model_id: str
+    cluster: str
+    n_samples: int  # of this recording inside the cluster's time ranges
+    grid: np.ndarray  # (H, W, 3) RGB: those samples' patches
+    command: str  # `workbench label ...` with the answer left to fill in
+
+    @property
+    def entity(self) -> str:
+        return f"clusters/{self.model_id}/{self.cluster}"
+
+
+@dataclass
 class ReviewScene:
     """Everything a recording review logs: the opened recording and its samples, the models (parallel lists, in
     command-line order) with their scores and latent spaces, the known data, the novelty threshold, the settings."""
@@ -60,6 +76,7 @@ class ReviewScene:
     stretches: list[tuple[float, float]]  # (start s, end s) where the first model's novelty stays above τ
     cfg: ReviewConfig
     notes: list[str]
+    pending: list[Pending] = field(default_factory=list)
 
     @property
     def novelty(self) -> np.ndarray:
@@ -80,14 +97,19 @@ class ReviewSummary:
     threshold: float | None
     bytes: int = 0
     notes: list[str] = field(default_factory=list)
+    pending: list[tuple[str, int, str]] = field(default_factory=list)  # (cluster, samples here, label command)
 
     def describe(self) -> str:
         mb_min = self.bytes / 1e6 / max(self.duration_s / 60, 1e-9)
         every = f" (one in {self.camera_stride}, to stay small)" if self.camera_stride > 1 else ""
-        return (f"review of {self.source} ({self.duration_s:.1f} s) with {' vs '.join(self.models)}: "
-                f"{self.n_camera_logged} of {self.n_camera_frames} camera frames{every}; "
-                f"{len(self.review_frames)} frames with BEV, cost maps and plans; {self.n_samples} samples; "
-                f"{self.bytes / 1e6:.1f} MB ({mb_min:.1f} MB per minute of log)")
+        lines = [f"review of {self.source} ({self.duration_s:.1f} s) with {' vs '.join(self.models)}: "
+                 f"{self.n_camera_logged} of {self.n_camera_frames} camera frames{every}; "
+                 f"{len(self.review_frames)} frames with BEV, cost maps and plans; {self.n_samples} samples; "
+                 f"{self.bytes / 1e6:.1f} MB ({mb_min:.1f} MB per minute of log)"]
+        for cluster, n, command in self.pending:
+            lines += [f"cluster {cluster} ({n} samples here) feels like no known terrain; its patches are beside the "
+                      f"camera. To answer for it:", f"  {command}"]
+        return "\n".join(lines)
 
 
 def review_frames(cam_t: np.ndarray, rate_hz: float) -> np.ndarray:

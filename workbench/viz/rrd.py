@@ -13,6 +13,7 @@ class EntitySummary:
     rows: int = 0  # temporal rows (one per log call at a time)
     static: bool = False
     sequence: dict[str, list[int]] = field(default_factory=dict)  # values of each sequence timeline, sorted
+    times: dict[str, list[int]] = field(default_factory=dict)  # of each timestamp or duration timeline, in ns, sorted
 
 
 @dataclass
@@ -49,4 +50,9 @@ def read_summary(path: str | Path) -> RrdSummary:
             col = batch.column(name)
             if pa.types.is_integer(col.type):
                 e.sequence[name] = sorted(e.sequence.get(name, []) + col.to_pylist())
+            elif pa.types.is_timestamp(col.type) or pa.types.is_duration(col.type):
+                ns = col.cast(pa.int64()).to_pylist() if col.type.unit == "ns" else \
+                    col.cast(pa.timestamp("ns") if pa.types.is_timestamp(col.type) else pa.duration("ns")
+                             ).cast(pa.int64()).to_pylist()
+                e.times[name] = sorted(e.times.get(name, []) + ns)
     return RrdSummary(recs[0].application_id, entities, len(reader.blueprints()))

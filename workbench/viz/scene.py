@@ -12,7 +12,7 @@ import rerun as rr
 from ..datasets import load as load_dataset
 from ..errors import WorkbenchError
 from ..models import load as load_model
-from ..models.data import check_schema
+from ..models.data import check_schema, find_dataset
 from ..models.meta import Adaptation, ClusterReport
 from ..models.model import PaternModel
 from . import colors
@@ -27,6 +27,11 @@ class Reviewed:
     name: str  # shown in view titles
     path: str
     model: PaternModel
+
+    @property
+    def short(self) -> str:
+        """The name without its folder ("PATERN⁺", "PATERN⁻ #2"): for view titles and legends, which are narrow."""
+        return self.name.split(" (", 1)[0]
 
     @property
     def adaptation(self) -> Adaptation | None:
@@ -78,14 +83,13 @@ class Known:
 
 
 def known_data(models: list[Reviewed], paths: list[str] | None, per_terrain: int) -> tuple[Known | None, list[str]]:
-    """`paths`, or the datasets the first model names in model.json where they still exist."""
+    """`paths`, or the datasets the first model names in model.json where they are still there, unchanged."""
     notes = []
     if paths is None:
-        named = [d.path for d in models[0].model.meta.datasets]
-        paths = [p for p in named if (Path(p) / "info.json").is_file()]
-        if len(paths) < len(named):
-            notes.append("some of the model's training datasets are not found; latent spaces show fewer known "
-                         "samples (give --known DATASET...)")
+        found = [find_dataset(ref) for ref in models[0].model.meta.datasets]
+        paths = [str(p) for p, _ in found if p is not None]
+        if missing := [why for p, why in found if p is None]:
+            notes.append(f"{'; '.join(missing)}; latent spaces show fewer known samples (give --known DATASET...)")
     if not paths:
         return None, notes + ["no known data: latent spaces show the model's cluster centroids only"]
     ds = load_dataset(paths if len(paths) > 1 else paths[0])
@@ -134,5 +138,6 @@ def log_spaces(rec: rr.RecordingStream, m: Reviewed, projs: dict[str, Projection
         if clusters:
             names = list(clusters)
             cents = np.array([clusters[n].centroid for n in names])
-            rec.log(f"{base}/centroids", rr.Points3D(projs[space](cents), colors=colors.terrain_colors(names),
+            readable = np.array([colors.readable(colors.terrain_color(n)) for n in names], np.uint8)  # labels too
+            rec.log(f"{base}/centroids", rr.Points3D(projs[space](cents), colors=readable,
                                                      radii=0.04, labels=names, show_labels=True), static=True)

@@ -1,5 +1,5 @@
 """A rerun recording written to a temporary path and renamed into place when complete (`workbench.files`), or a
-spawned viewer."""
+spawned viewer; on our own timelines only."""
 
 from __future__ import annotations
 
@@ -12,6 +12,10 @@ import rerun.blueprint as rrb
 from ..errors import WorkbenchError
 from ..files import install, partial_path, remove
 
+# The review's timeline: the recording's capture stamps. Not "log_time": that is rerun's own automatic timeline (the
+# wall-clock moment of each log call), which would put the review's frames years from the recording's plots.
+CAPTURE_TIME = "capture_time"
+
 
 class RrdSink:
     """Owns one RecordingStream: `close()` finishes the file and renames it; `abort()` leaves nothing behind."""
@@ -21,6 +25,9 @@ class RrdSink:
         os.environ.setdefault("RERUN_ANALYTICS", "false")  # nothing may reach the network
         self.path = Path(path) if path is not None else None
         self.rec = rr.RecordingStream(application_id)
+        # Every entity is logged at times we set; rerun's automatic timelines would only add wall-clock noise.
+        self.rec.set_log_time_enabled(False)
+        self.rec.set_log_tick_enabled(False)
         self.tmp = partial_path(self.path) if self.path is not None else None
         if self.tmp is not None:
             self.rec.save(self.tmp, default_blueprint=blueprint)

@@ -113,7 +113,7 @@ class TrialRecorder:
                                       contents=[f"+ /eval/{env}/world/**", f"+ /eval/{env}/*/*/world/**"])
             tabs.append(rrb.Horizontal(world, *per, column_shares=[2] + [1] * len(per), name=env))
         return rrb.Blueprint(rrb.Tabs(*tabs) if tabs else rrb.Spatial2DView(origin="/eval"),
-                             rrb.TimePanel(timeline="step"))
+                             rrb.TimePanel(timeline="sim_time"))
 
     def close(self) -> int:
         """Send the layout (now that every world and method is known), finish and rename into place."""
