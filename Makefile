@@ -26,7 +26,7 @@ screenshot: $(STAMP)
 
 # CI's command: lint and types first (seconds), then every test.
 test: lint
-	$(BIN)/python -m pytest -q --durations=15
+	$(BIN)/python -m pytest -q --durations=15 -n 2 --dist loadfile --no-loadscope-reorder
 
 # The edit loop: the tests that train or run closed-loop trials are left out.
 test-fast: $(STAMP)

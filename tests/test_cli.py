@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 
 import pytest
 
-from tests.cli_helpers import one_line_error, run
+from tests.cli_helpers import invoke, one_line_error, run
 from workbench import __version__
 from workbench.cli import main
 
@@ -46,19 +47,20 @@ def test_simulate_then_inspect(tmp_path):
 
 
 def test_simulate_bad_input(tmp_path):
-    one_line_error(run("simulate", "lava", "--out", str(tmp_path / "x.mcap"), "--quiet"), "lava")
+    one_line_error(run("simulate", "lava", "--out", str(tmp_path / "x.mcap"), "--quiet"), "lava")  # as a user
     existing = tmp_path / "exists.mcap"
     existing.write_bytes(b"keep me")
-    one_line_error(run("simulate", "grass", "--out", str(existing), "--quiet"), "exists.mcap", "--force")
+    one_line_error(invoke("simulate", "grass", "--out", str(existing), "--quiet"), "exists.mcap", "--force")
     assert existing.read_bytes() == b"keep me"
-    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "no" / "x.mcap"), "--quiet"), "does not exist")
-    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "d.mcap"), "--duration", "-1", "--quiet"), "duration")
+    one_line_error(invoke("simulate", "grass", "--out", str(tmp_path / "no" / "x.mcap"), "--quiet"), "does not exist")
+    one_line_error(invoke("simulate", "grass", "--out", str(tmp_path / "d.mcap"), "--duration", "-1", "--quiet"),
+                   "duration")
     bad = tmp_path / "bad.toml"
     bad.write_text("[rig]\nwidht = 3\n")
-    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "y.mcap"), "--config", str(bad), "--quiet"),
+    one_line_error(invoke("simulate", "grass", "--out", str(tmp_path / "y.mcap"), "--config", str(bad), "--quiet"),
                    "bad.toml", "widht")
     bad.write_text("[rig\n")
-    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "y.mcap"), "--config", str(bad), "--quiet"),
+    one_line_error(invoke("simulate", "grass", "--out", str(tmp_path / "y.mcap"), "--config", str(bad), "--quiet"),
                    "bad.toml", "TOML")
     assert not [p for p in os.listdir(tmp_path) if p not in ("exists.mcap", "bad.toml")], "nothing half-written"
 
@@ -66,12 +68,12 @@ def test_simulate_bad_input(tmp_path):
 def test_simulate_config_errors_name_the_file_and_the_setting(tmp_path):
     cfg = tmp_path / "tiny.toml"
     cfg.write_text("[rig]\nwidth = 4\n")
-    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "t.mcap"), "--config", str(cfg), "--quiet"),
+    one_line_error(invoke("simulate", "grass", "--out", str(tmp_path / "t.mcap"), "--config", str(cfg), "--quiet"),
                    "tiny.toml", "rig.width")
     # A flag's bad value is the flag's, named as such, even beside a config file.
     cfg.write_text("[rig]\nwidth = 320\nheight = 240\n")
-    one_line_error(run("simulate", "grass", "--out", str(tmp_path / "t.mcap"), "--config", str(cfg),
-                       "--duration", "5000", "--quiet"), "--duration")
+    one_line_error(invoke("simulate", "grass", "--out", str(tmp_path / "t.mcap"), "--config", str(cfg),
+                          "--duration", "5000", "--quiet"), "--duration")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["tiny.toml"]
 
 
@@ -154,7 +156,7 @@ def test_damaged_dataset_refused_by_info_and_train(tmp_path):
     patches.write_bytes(good[patches])
     flip(samples)
     for argv in (("info", ds), train, (*train, "--no-verify")):
-        one_line_error(run(*argv), f"{samples}: sha256 differs from info.json")
+        one_line_error(invoke(*argv), f"{samples}: sha256 differs from info.json")
     assert not (tmp_path / "m").exists()
 
 
@@ -169,3 +171,24 @@ def test_label_help_says_what_an_answer_means(capsys, monkeypatch):
         assert words in out, words
     # A mistake the parser cannot see is still one line: neither answer given.
     one_line_error(run("label", "nowhere", "--cluster", "novel-1", "--out", "x"), "exactly one of --as TERRAIN")
+
+
+def test_invoke_sees_what_the_commands_own_process_shows(tmp_path, monkeypatch):
+    """The error tests' in-process runs (cli_helpers.invoke) see what a user would: the exit status and output of
+    the command's own process; a library's write to file descriptor 2 and a warning are lines of stderr, an
+    exception main() lets out is a traceback."""
+    argv = ("inspect", tmp_path / "none.mcap")
+    ran, invoked = run(*argv), invoke(*argv)
+    assert ran.returncode != 0 and ran.stderr
+    assert (invoked.returncode, invoked.stdout, invoked.stderr) == (ran.returncode, ran.stdout, ran.stderr)
+
+    def noisy(argv):
+        os.write(2, b"from a C library\n")
+        warnings.warn("stray", stacklevel=1)
+        raise RuntimeError("escaped")
+
+    monkeypatch.setattr("tests.cli_helpers.main", noisy)
+    res = invoke("inspect")
+    assert res.returncode == 1
+    for line in ("from a C library", "UserWarning: stray", "Traceback", "RuntimeError: escaped"):
+        assert line in res.stderr, res.stderr

@@ -60,7 +60,7 @@ def _ingest_with_two_workers(tmp_path, logs):
                              "--out", str(out), "--jobs", "2", "--quiet"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + 120
-    while len(_children(proc.pid)) < 2 or not any(p.name.startswith(".DS.shards-") for p in tmp_path.iterdir()):
+    while len(_children(proc.pid)) < 2 or not any(p.name.startswith(".DS.incomplete") for p in tmp_path.iterdir()):
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() < deadline, "the workers never started"
         time.sleep(0.05)

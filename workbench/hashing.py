@@ -16,3 +16,8 @@ def sha256(path: str | Path) -> str:
             for block in iter(lambda: fh.read(1 << 20), b""):
                 h.update(block)
     return h.hexdigest()
+
+
+def sha256_bytes(data: bytes) -> str:
+    """sha256 of bytes in memory, hex."""
+    return hashlib.sha256(data).hexdigest()

@@ -3,25 +3,33 @@ theirs is left running or printing once the command has returned."""
 
 from __future__ import annotations
 
+import multiprocessing
 import signal
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
+from typing import Any
 
 
-def _leave_signals_to_the_parent() -> None:
+def _leave_signals_to_the_parent(init: tuple[Callable[..., Any], tuple] | None = None) -> None:
     # A terminal's Ctrl-C reaches the whole process group: the parent handles it and stops the workers, which
     # would otherwise each print a KeyboardInterrupt traceback. SIGTERM (inherited as the parent's handler)
     # ends a worker at once: the parent removes whatever it had half-written.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if init is not None:
+        init[0](*init[1])
 
 
 @contextmanager
-def process_pool(jobs: int) -> Iterator[ProcessPoolExecutor]:
+def process_pool(jobs: int, init: tuple[Callable[..., Any], tuple] | None = None,
+                 start: str | None = None) -> Iterator[ProcessPoolExecutor]:
     """A ProcessPoolExecutor of `jobs` workers whose workers are terminated, not awaited, when the block is
-    left by an exception (Ctrl-C, SIGTERM, a worker's error): their remaining tasks are not run."""
-    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_leave_signals_to_the_parent)
+    left by an exception (Ctrl-C, SIGTERM, a worker's error): their remaining tasks are not run. `init`
+    (function, args) runs once in each worker as it starts; `start` is the multiprocessing start method
+    (default: fork)."""
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_leave_signals_to_the_parent, initargs=(init,),
+                               mp_context=multiprocessing.get_context(start))
     try:
         yield pool
     except BaseException:

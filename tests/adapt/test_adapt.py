@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from tests.adapt.conftest import ROOT
-from tests.cli_helpers import one_line_error, run
+from tests.cli_helpers import invoke, one_line_error
 from workbench.cli import main
 from workbench.datasets import load as load_dataset
 from workbench.models import load
@@ -114,20 +114,20 @@ def test_bad_input(trained_model, known_datasets, novel_sources, make_recording,
     known = list(map(str, known_datasets))
     out = tmp_path / "plus"
     novel = str(novel_sources["mud"])
-    one_line_error(run("adapt", str(trained_model), "--known", *known, "--novel", novel, "--out", str(out),
+    one_line_error(invoke("adapt", str(trained_model), "--known", *known, "--novel", novel, "--out", str(out),
                        "--threshold", "0"), "threshold")
     cfg = tmp_path / "bands.toml"
     cfg.write_text("[features]\nslow_bands = [0.5, 2.0, 6.0]\n")
     other = tmp_path / "other"
     assert main(["ingest", str(ROOT / "mud_day.mcap"), "--topics", str(cfg), "--out", str(other), "--quiet"]) == 0
-    one_line_error(run("adapt", str(trained_model), "--known", *known, "--novel", str(other), "--out", str(out)),
+    one_line_error(invoke("adapt", str(trained_model), "--known", *known, "--novel", str(other), "--out", str(out)),
                    "feature schemas")
     from tests.ingest import logtools as lt
 
     no_imu = lt.drop_topic(lt.IMU)(make_recording("mud", duration=6.0), tmp_path / "no_imu.mcap")
-    one_line_error(run("adapt", str(trained_model), "--known", *known, "--novel", str(no_imu), "--out", str(out)),
+    one_line_error(invoke("adapt", str(trained_model), "--known", *known, "--novel", str(no_imu), "--out", str(out)),
                    "no_imu.mcap", "imu")
-    one_line_error(run("adapt", str(tmp_path / "nomodel"), "--known", *known, "--novel", novel, "--out", str(out)),
+    one_line_error(invoke("adapt", str(tmp_path / "nomodel"), "--known", *known, "--novel", novel, "--out", str(out)),
                    "nomodel")
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
@@ -144,13 +144,13 @@ def test_empty_novel_set_and_other_geometry(trained_model, known_datasets, tmp_p
                     "x": np.zeros(0), "y": np.zeros(0), "yaw": np.zeros(0), "speed": np.zeros(0), "terrain": [],
                     "features": np.zeros((0, model.n_features), np.float32)})
     out = tmp_path / "plus"
-    one_line_error(run("adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel", str(empty),
+    one_line_error(invoke("adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel", str(empty),
                        "--out", str(out)), "empty")
     coarse = tmp_path / "coarse"
     cfg = tmp_path / "coarse.toml"
     cfg.write_text("[sampling]\npx_per_m = 100.0\n")
     assert main(["ingest", str(ROOT / "mud_day.mcap"), "--topics", str(cfg), "--out", str(coarse), "--quiet"]) == 0
-    one_line_error(run("adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel", str(coarse),
+    one_line_error(invoke("adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel", str(coarse),
                        "--out", str(out)), "patch geometry")
     assert not out.exists()
 
@@ -164,5 +164,5 @@ def test_damaged_known_patches_refused(trained_model, known_datasets, novel_sour
     (known / "patches.npy").write_bytes(bytes(data))
     argv = ["adapt", str(trained_model), "--known", str(known), *map(str, known_datasets[1:]), "--novel",
             str(novel_sources["pebble_pavement"]), "--out", str(tmp_path / "plus"), "--quiet"]
-    one_line_error(run(*argv), f"{known / 'patches.npy'}: sha256 differs from info.json")
+    one_line_error(invoke(*argv), f"{known / 'patches.npy'}: sha256 differs from info.json")
     assert not (tmp_path / "plus").exists()

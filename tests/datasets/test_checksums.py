@@ -135,8 +135,9 @@ def test_an_older_dataset_without_checksums_still_loads(tmp_path, content):
     d = describe(ds)
     assert d["checked"] == {}
     assert "checksums none recorded (an older dataset)" in format_describe(d)
-    merged = load(merge([out], tmp_path / "m"))  # merging (of one: a copy) records them
-    assert merged.info.checksums is not None and set(merged.checked.values()) == {"sha256", "size"}
+    merged = load(merge([out], tmp_path / "m"))  # merging (of one) records them in the shard it makes
+    assert load(tmp_path / "m" / "shards" / "00000").info.checksums is not None
+    assert set(merged.checked.values()) == {"sha256", "size"}
 
 
 def test_full_verification_hashes_each_file_once(tmp_path, content, monkeypatch):

@@ -25,13 +25,14 @@ def _same(x, y):
     assert x.info.config == y.info.config and x.info.n_samples == y.info.n_samples
 
 
-def test_merge_equals_load_of_both(tmp_path, shards, monkeypatch):
-    import workbench.datasets.writer as writer
-
-    monkeypatch.setattr(writer, "MERGE_CHUNK_BYTES", 5 * 3 * 64 * 64 * 3)  # several chunks per shard
+def test_merge_equals_load_of_both(tmp_path, shards):
     merged = load(merge(shards, tmp_path / "m"))
     both = load(shards)
-    assert isinstance(merged.patches, np.memmap) and both.path is None and len(both.paths) == 2
+    assert merged.path == tmp_path / "m" and both.path is None and len(both.paths) == 2
+    assert merged.info.version == 2 and [s.path for s in merged.info.shards] == ["shards/00000", "shards/00001"]
+    for i, src in enumerate(shards):  # the patches are linked, never copied
+        linked = tmp_path / "m" / "shards" / f"{i:05d}" / "patches.npy"
+        assert linked.stat().st_ino == (src / "patches.npy").stat().st_ino
     _same(merged, both)
     assert len(merged) == 32 and len(merged.info.sources) == 4
     assert merged.samples["source"].tolist()[-1] == 3
@@ -43,7 +44,10 @@ def test_merge_equals_load_of_both(tmp_path, shards, monkeypatch):
 
 def test_merge_is_deterministic(tmp_path, shards):
     a, b = merge(shards, tmp_path / "m1"), merge(shards, tmp_path / "m2")
-    for name in ("info.json", "samples.parquet", "patches.npy", "views.npy"):
+    files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+    assert len(files) == 1 + 2 * 4  # info.json, and each shard's four files
+    assert files == sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file())
+    for name in files:
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
 
 

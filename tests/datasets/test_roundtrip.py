@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from workbench.datasets import DatasetWriter, load
+from workbench.datasets.patch_store import PatchStore
 from workbench.errors import WorkbenchError
 
 from .conftest import make_content, write
@@ -16,7 +17,8 @@ FILES = ("info.json", "samples.parquet", "patches.npy", "views.npy")
 def test_round_trip(tmp_path, content):
     ds = load(write(tmp_path / "ds", content))
     assert len(ds) == 20 and ds.info.n_views == 3
-    assert isinstance(ds.patches, np.memmap) and not ds.patches.flags.writeable
+    # Read on demand (a large dataset is never held whole), and read-only: the store has no way to write.
+    assert isinstance(ds.patches, PatchStore) and ds.patches.shape == content.patches.shape
     np.testing.assert_array_equal(ds.patches, content.patches)
     np.testing.assert_array_equal(ds.views, content.valid)
     assert ds.features.dtype == np.float32

@@ -3,16 +3,21 @@ import json
 import numpy as np
 import pytest
 
-from tests.cli_helpers import one_line_error, run
+from tests.cli_helpers import invoke, one_line_error, run
 from tests.conftest import ROOT
 from workbench.evaluate.tables import ENVS, METHODS
+
+# A guard against a hung run, not a time budget: the quick tables take ~430 s alone on 2 cores and half again
+# beside a second pytest worker or on a busy machine, past cli_helpers' default of 600 s.
+LONG_RUN_S = 1800
 
 
 @pytest.fixture(scope="module")
 def quick_tables(trained_model, known_datasets, tmp_path_factory):
     out = tmp_path_factory.mktemp("evaluate")
     res = run("evaluate", "--paper-tables", "--quick", "--model", trained_model, "--known", *known_datasets,
-              "--work", out / "work", "--json", out / "tables.json", "--csv", out / "trials.csv", "--quiet")
+              "--work", out / "work", "--json", out / "tables.json", "--csv", out / "trials.csv", "--quiet",
+              timeout=LONG_RUN_S)
     assert res.returncode == 0, res.stderr
     return res, json.loads((out / "tables.json").read_text()), out
 
@@ -80,7 +85,7 @@ def test_ablations_and_a_held_out_world_are_rows_of_their_own(trained_model, kno
     js = out / "ablations.json"
     res = run("evaluate", "--env", "3", "--lighting", "night", "--methods", "patern-,patern+", "--quick",
               "--ablations", "--adapt-world-seed", "1", "--model", trained_model, "--known", *known_datasets,
-              "--work", out / "work", "--json", js, "--quiet")
+              "--work", out / "work", "--json", js, "--quiet", timeout=LONG_RUN_S)
     assert res.returncode == 0, res.stderr
     t = json.loads(js.read_text())
     rows = {"patern-", "patern+", "patern+/rule=paper", "patern+/no_guard", "patern+/no_familiar",
@@ -120,23 +125,23 @@ def test_the_work_folder_is_reused(quick_tables, trained_model, known_datasets):
     (["--world-seed", "2", "--adapt-world-seed", "2"], ["--adapt-world-seed", "another"]),
 ])
 def test_bad_arguments_are_one_line_errors(argv, fragments, trained_model, known_datasets, tmp_path):
-    res = run("evaluate", "--model", trained_model, "--known", *known_datasets, "--work", tmp_path / "w", *argv)
+    res = invoke("evaluate", "--model", trained_model, "--known", *known_datasets, "--work", tmp_path / "w", *argv)
     one_line_error(res, *fragments)
 
 
 def test_missing_model_is_a_one_line_error(known_datasets, tmp_path):
-    one_line_error(run("evaluate", "--model", tmp_path / "nope", "--known", *known_datasets), "nope")
+    one_line_error(run("evaluate", "--model", tmp_path / "nope", "--known", *known_datasets), "nope")  # as a user
 
 
 def test_wrong_inputs_are_refused_before_any_trial(trained_model, known_datasets, tmp_path):
     args = ("--env", "1", "--methods", "geometric", "--model", trained_model)
-    one_line_error(run("evaluate", *args, "--known", trained_model), "not a workbench dataset")
+    one_line_error(invoke("evaluate", *args, "--known", trained_model), "not a workbench dataset")
     unlabeled = tmp_path / "unlabeled"
-    assert run("ingest", ROOT / "recordings" / "concrete_day.mcap", "--out", unlabeled, "--quiet").returncode == 0
-    one_line_error(run("evaluate", *args, "--known", unlabeled), "labeled", str(unlabeled))
+    assert invoke("ingest", ROOT / "recordings" / "concrete_day.mcap", "--out", unlabeled, "--quiet").returncode == 0
+    one_line_error(invoke("evaluate", *args, "--known", unlabeled), "labeled", str(unlabeled))
     work = tmp_path / "work-file"
     work.write_text("")
-    one_line_error(run("evaluate", *args, "--known", *known_datasets, "--work", work), "--work", "folder")
+    one_line_error(invoke("evaluate", *args, "--known", *known_datasets, "--work", work), "--work", "folder")
 
 
 def test_rrd_logs_every_closed_loop_step(trained_model, known_datasets, quick_tables, tmp_path):

@@ -24,7 +24,9 @@ def ingest(recs, out: Path, *extra: str) -> Path:
 
 
 def digest(folder: Path) -> dict[str, str]:
-    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir())}
+    """Every file below `folder` (a dataset's info.json and its shards' files) -> its sha256."""
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
 def ground_truth_ncc(ds, config: SimConfig, blur_px: float = 1.5) -> np.ndarray:

@@ -36,7 +36,8 @@ def test_sample_log_ingests_to_the_pinned_dataset(tmp_path, name):
     assert len(ds) == n
     assert dict(ds.info.per_terrain) == {terrain or "null": n}
     assert ds.views.any(1).all(), "every sample has a view"
+    assert [s.path for s in ds.info.shards] == ["shards/00000"]  # one recording, one shard
     h = hashlib.sha256()
-    for f in ("samples.parquet", "patches.npy", "views.npy"):
-        h.update((out / f).read_bytes())
+    for f in ("samples.parquet", "patches.npy", "views.npy"):  # the shard's files: the pins predate shards
+        h.update((out / "shards" / "00000" / f).read_bytes())
     assert h.hexdigest() == digest

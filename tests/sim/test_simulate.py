@@ -25,12 +25,12 @@ def sha(path: Path) -> str:
 
 
 @pytest.mark.parametrize("fmt", ["mcap", "mcap-ros1", "bag"])
-def test_same_seed_same_bytes(tmp_path, fmt):
+def test_same_seed_same_bytes(tmp_path, make_recording, fmt):
     ext = ".bag" if fmt == "bag" else ".mcap"
-    a, b, c = (tmp_path / f"{n}{ext}" for n in "abc")
+    a, b = (tmp_path / f"{n}{ext}" for n in "ab")
     simulate(SimConfig("grass", duration=2.0, seed=3, format=fmt), a)
     simulate(SimConfig("grass", duration=2.0, seed=3, format=fmt), b)
-    simulate(SimConfig("grass", duration=2.0, seed=4, format=fmt), c)
+    c = make_recording("grass", duration=2.0, seed=0, fmt=fmt)  # another seed: the walk the readers' tests read
     assert sha(a) == sha(b)
     assert sha(a) != sha(c)
     assert not list(tmp_path.glob(".*partial*")), "no temporary files left behind"

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import median_filter
 
+from ..datasets.patch_store import Patches
 from ..models.meta import CalibrationRecord
 from ..models.model import PaternModel
 
@@ -42,7 +43,7 @@ class Scores:
     phi_pro: np.ndarray
 
 
-def scores(model: PaternModel, patches: np.ndarray, views: np.ndarray, features: np.ndarray,
+def scores(model: PaternModel, patches: Patches, views: np.ndarray, features: np.ndarray,
            cal: Calibration | None = None) -> Scores:
     n = len(views)
     phi, u_vis = model.embed_views(patches, views)

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..datasets import load as load_dataset
+from ..datasets.patch_store import concat_patches, take_rows
 from ..errors import WorkbenchError
 from ..hashing import sha256
 from ..models import load as load_model
@@ -57,6 +58,7 @@ class AdaptConfig:
     # Under rule="workbench", also require a cluster's mean features near the terrain it lands by in Φ_pro: f_pro
     # saw only the known terrains and can map an unfamiliar feel into a known cluster (mud by marble rocks).
     feature_guard: bool = True
+    device: str = "cpu"  # where f_vis, u_vis and u_pro retrain: cpu | cuda
 
     def __post_init__(self) -> None:
         if self.rule not in N.RULES:
@@ -89,9 +91,9 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     present = {t for t in kds.labels if t is not None}
     # The known data may hold fewer terrains than the model ranks; the ranking it is checked against shrinks.
     kdata, _ = labeled_data(known, prefs.restricted(present), model_path)
-    tcfg = dataclasses.replace(config_of(base.meta), seed=cfg.seed)
+    tcfg = dataclasses.replace(config_of(base.meta), seed=cfg.seed, device=cfg.device)
     _, va = split(kdata, tcfg)
-    known_before = N.scores(base, kdata.patches[va], kdata.views[va], kdata.features[va])
+    known_before = N.scores(base, take_rows(kdata.patches, va), kdata.views[va], kdata.features[va])
     cal = N.calibrate(base, known_before, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)
     with tempfile.TemporaryDirectory(prefix="workbench-adapt-") as tmp:
         novel = load_novel(sources, base, Path(tmp))
@@ -156,7 +158,8 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     if not extrapolated.any() or not retrain:
         report.retrained = False
         return None, report
-    agg = TrainingData(np.concatenate([kdata.patches, d.patches[use]]), np.concatenate([kdata.views, d.views[use]]),
+    agg = TrainingData(concat_patches([kdata.patches, take_rows(d.patches, use)]),
+                       np.concatenate([kdata.views, d.views[use]]),
                        np.concatenate([kdata.features, d.features[use]]),
                        np.concatenate([kdata.labels, new_labels[use].astype(str)]),
                        np.concatenate([kdata.source, d.source[use] + kdata.source.max() + 1]),
@@ -168,7 +171,7 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
                       ingest_config=b.ingest_config, preferences_file=b.preferences_file,
                       base_preferences=prefs.to_json())
     plus = train(agg, draft, tcfg, log=log, base=base)
-    known_after = N.scores(plus, kdata.patches[va], kdata.views[va], kdata.features[va])
+    known_after = N.scores(plus, take_rows(kdata.patches, va), kdata.views[va], kdata.features[va])
     cal_after = N.calibrate(plus, known_after, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)
     after = N.scores(plus, d.patches, d.views, d.features, cal_after)
     flagged_after = N.flag(after, cal_after, d.source, d.time_s, cfg.novelty, cfg.rule)

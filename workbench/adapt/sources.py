@@ -12,7 +12,8 @@ from ..datasets import load as load_dataset
 from ..datasets.reader import Dataset
 from ..errors import WorkbenchError
 from ..hashing import sha256
-from ..ingest.pipeline import Labels, ingest
+from ..ingest.fleet import ingest
+from ..ingest.pipeline import Labels
 from ..models.data import check_finite, check_schema, ingest_config_of
 from ..models.model import PaternModel
 from ..models.training import TrainingData
@@ -50,6 +51,7 @@ def load_novel(sources: list[str], model: PaternModel, tmp: Path) -> Novel:
     n = sum(len(d) for d in parts)
     if n == 0:
         raise WorkbenchError("the novel set is empty (no samples)", ", ".join(sources))
+    # Read whole: recordings were ingested into `tmp`, which goes once this returns (and a novel set is small).
     data = TrainingData(np.concatenate([np.asarray(d.patches) for d in parts]),
                         np.concatenate([d.views for d in parts]), np.concatenate([d.features for d in parts]),
                         np.array([""] * n, dtype=object).astype(str), np.concatenate(sources_of),

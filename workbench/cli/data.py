@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import WorkbenchError
+from ..executors import EXECUTORS
 from ..files import check_out
 from ..ros.topics import PROFILES
 from .common import command, output_flags, progress_bar
@@ -48,8 +49,24 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--labels", help="CSV of start,end,terrain (seconds from each recording's start)")
     g.add_argument("--topics", help="TOML: [topics] role = name overrides; also [sampling], [features], "
                                     "[camera_fallback], [gaps] tables")
-    g.add_argument("--jobs", type=int, default=1, help="recordings processed in parallel (default 1)")
+    g.add_argument("--jobs", type=int, default=1,
+                   help="recordings processed at once (default 1; with --executor ray, default: the cluster's CPUs)")
+    g.add_argument("--executor", choices=EXECUTORS, default="local",
+                   help="local: this machine's processes (default); ray: a Ray cluster, one task per recording (pip "
+                        "install 'workbench[ray]'; every worker must see the output folder)")
+    g.add_argument("--address", help="with --executor ray: the cluster to join (default: start a local one)")
+    g.add_argument("--resume", action="store_true",
+                   help="keep the shards an earlier, failed or stopped ingest of the same --out left complete and "
+                        "verified (same recording, settings and labels), and make the rest")
+    g.add_argument("--append", action="store_true",
+                   help="add the recordings as new shards of the dataset already at --out (ingested with the same "
+                        "settings); its shards are linked into the new version, not copied")
     output_flags(g, force="overwrite --out if it exists", quiet="no progress bar or summary")
+
+    m = command(sub, cmd_merge, help="combine datasets into one (their shards linked, never copied)")
+    m.add_argument("datasets", nargs="+", metavar="DATASET", help="dataset folders, in order")
+    m.add_argument("--out", required=True, help="dataset folder to create")
+    output_flags(m, force="overwrite --out if it exists", quiet="no summary")
 
     n = command(sub, cmd_info, help="describe a dataset or a model")
     n.add_argument("path", help="a dataset or model folder")
@@ -145,11 +162,13 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 
 def cmd_ingest(args: argparse.Namespace) -> int:
     """Turn recordings into a dataset of footprint patches paired with proprioceptive features, one shard per
-    recording merged in input order."""
+    recording in input order."""
     from ..config import load_config
+    from ..executors import make_executor
     from ..ingest.config import IngestConfig
+    from ..ingest.fleet import ingest
     from ..ingest.labels import check_terrain_name, read_label_ranges
-    from ..ingest.pipeline import Labels, ingest
+    from ..ingest.pipeline import Labels
     from ..ros.reader import open_recording
 
     if args.terrain is not None and args.labels:
@@ -159,21 +178,34 @@ def cmd_ingest(args: argparse.Namespace) -> int:
         config = load_config(IngestConfig, args.topics)
     if args.jobs < 1:
         raise WorkbenchError(f"--jobs must be at least 1, not {args.jobs}")
+    executor = make_executor(args.executor, args.jobs, args.address)
     if args.terrain is not None:
         labels = Labels(terrain=check_terrain_name(args.terrain))
     elif args.labels:
         labels = Labels(ranges=tuple(read_label_ranges(args.labels)), path=args.labels)
     else:
         labels = Labels()
-    check_out(Path(args.out), args.force)
+    if args.append and args.force:
+        raise WorkbenchError("give --append or --force, not both")
+    if not args.append:
+        check_out(Path(args.out), args.force)
     total = 0.0
-    for path in args.recordings:  # fail fast on unreadable inputs, and size the progress bar in log seconds
-        with open_recording(path) as rec:
-            if rec.start_ns is not None and rec.end_ns is not None:
-                total += (rec.end_ns - rec.start_ns) / 1e9
+    for path in args.recordings:  # the progress bar counts log seconds
+        try:
+            with open_recording(path) as rec:
+                if rec.start_ns is not None and rec.end_ns is not None:
+                    total += (rec.end_ns - rec.start_ns) / 1e9
+        except WorkbenchError:
+            if len(args.recordings) == 1:
+                raise
+            # In a fleet, an unreadable recording fails its own task and is reported with the others.
     bar = progress_bar(args.quiet, total, "log s", "ingest")
+    done = [0]
 
     def on_shard(rep) -> None:
+        done[0] += 1
+        if bar is not None:
+            bar.set_postfix_str(f"{done[0]}/{len(args.recordings)} recordings", refresh=False)
         if not args.quiet:
             per = ", ".join(f"{k or 'unlabeled'} {v}" for k, v in rep.per_terrain.items())
             msg = f"  {rep.path}: {rep.n_samples} samples ({per})"
@@ -186,12 +218,23 @@ def cmd_ingest(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.update(frac * total - bar.n)
 
+    failed = [0]
+
+    def on_failure(message: str) -> None:
+        failed[0] += 1
+        if failed[0] == 1:
+            return  # the first failure is the error's own line; the others are listed above it
+        msg = f"workbench ingest: failed: {message}"
+        bar.write(msg, file=sys.stderr) if bar is not None else print(msg, file=sys.stderr)
+
     try:
-        reports = ingest(args.recordings, args.out, config, labels, jobs=args.jobs, force=args.force,
-                         on_shard=on_shard, progress=progress)
+        reports = ingest(args.recordings, args.out, config, labels, executor=executor, force=args.force,
+                         resume=args.resume, append=args.append, on_shard=on_shard,
+                         on_failure=on_failure, progress=progress)
     finally:
         if bar is not None:
             bar.close()
+        getattr(executor, "close", lambda: None)()  # a Ray instance this command started stops with it
     if not args.quiet:
         per: dict[str | None, int] = {}
         dropped: dict[str, int] = {}
@@ -207,6 +250,19 @@ def cmd_ingest(args: argparse.Namespace) -> int:
             print(f"  {k or 'unlabeled':<20} {v:6d}")
         if dropped:
             print("  dropped poses: " + "; ".join(f"{k}: {v}" for k, v in sorted(dropped.items())))
+    return 0
+
+
+def cmd_merge(args: argparse.Namespace) -> int:
+    """Combine datasets in order into a new one that lists their shards (hard-linked: no patch is copied); every
+    input is verified first, its patches hashed too."""
+    from ..datasets import load, merge
+
+    out = merge(args.datasets, args.out, force=args.force)
+    if not args.quiet:
+        ds = load(out)
+        print(f"wrote {out}: {len(ds)} samples from {len(ds.info.sources)} recordings in "
+              f"{len(ds.info.shards or [])} shards")
     return 0
 
 

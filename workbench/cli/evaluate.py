@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..errors import WorkbenchError
 from ..evaluate.names import COST_BACKENDS, CROSS_WORLD, ENVS, METHODS
+from ..executors import EXECUTORS, make_executor
 from ..files import check_out, write_text
 from .common import command, output_flags, progress_bar
 
@@ -44,6 +45,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--cost-backend", choices=COST_BACKENDS, default="torch",
                    help="the learned methods' cost maps in the scored trials: torch (default, the model) or onnx "
                         "(each model exported with `workbench export` to WORK/exports/ and run in onnxruntime)")
+    e.add_argument("--executor", choices=EXECUTORS, default="local",
+                   help="where the trials run: local (this machine; default) or ray (a Ray task per trial, on a "
+                        "local Ray instance or the cluster at --address; pip install 'workbench[ray]')")
+    e.add_argument("--jobs", type=int, default=1,
+                   help="trials at once: local worker processes (default 1: one after another, in this process), "
+                        "or the CPUs of the local Ray instance")
+    e.add_argument("--address", metavar="HOST:PORT", help="--executor ray: the Ray cluster's head (its GCS port)")
     output_flags(e, force="overwrite --json, --csv and --rrd", quiet="no progress")
 
 
@@ -102,6 +110,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.trials is not None:
         cfg = replace(cfg, trials=args.trials)
     cfg.validate()
+    if args.jobs < 1:
+        raise WorkbenchError(f"--jobs must be at least 1, not {args.jobs}")
+    executor = make_executor(args.executor, args.jobs, args.address)
+    if args.rrd and (args.executor != "local" or args.jobs > 1):
+        raise WorkbenchError("--rrd logs every step from this process: give it with --executor local --jobs 1")
     recorder = None
     if args.rrd:
         from ..viz.trials import TrialRecorder
@@ -118,7 +131,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             log(f"trial {done}/{total}")
     try:
         results, provenance = evaluate(envs, methods, args.model, args.known, Path(args.work), cfg, log=log,
-                                       progress=progress, recorder=recorder)
+                                       progress=progress, recorder=recorder, executor=executor)
     except BaseException:
         if recorder is not None:
             recorder.abort()  # no half-written review of a run that did not finish
@@ -126,6 +139,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+        getattr(executor, "close", lambda: None)()  # a Ray instance this command started
     if recorder is not None:
         recorder.close()
     s = summary(results)

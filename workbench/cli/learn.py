@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..devices import DEVICES, resolve_device
 from ..errors import WorkbenchError
 from ..files import check_out, write_text
 from ..records import to_json
@@ -26,6 +27,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--epochs", type=int, help="cap on every network's epochs (default: early stopping within 40 per "
                                              "encoder and 150 per utility; a low cap leaves the utilities unfit)")
     t.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    t.add_argument("--device", choices=DEVICES, default="cpu",
+                   help="where to train: cpu (default), cuda, or auto (a CUDA GPU if torch sees one)")
     t.add_argument("--no-verify", action="store_true",
                    help="do not hash the datasets' patches.npy against info.json (for a big dataset you trust; "
                         "sizes and the other files' hashes are still checked)")
@@ -41,6 +44,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--report", help="also write the report as JSON here")
     a.add_argument("--threshold", type=float, default=1.0, help="μ: extrapolation distance in Φ_pro (default 1.0)")
     a.add_argument("--seed", type=int, default=0, help="random seed for clustering and retraining (default 0)")
+    a.add_argument("--device", choices=DEVICES, default="cpu",
+                   help="where to retrain: cpu (default), cuda, or auto (a CUDA GPU if torch sees one)")
     a.add_argument("--rule", choices=("paper", "workbench"), default="workbench",
                    help="paper: novel by (u_vis-u_pro)² alone, extrapolated within μ alone; workbench (default): "
                         "also the Φ_vis distance, and the feature guard")
@@ -93,7 +98,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise WorkbenchError(f"--epochs must be at least 1, not {args.epochs}")
     with full_verification(not args.no_verify):  # every file of every dataset hashed (once) before it is trained on
         model = train_from_datasets(args.datasets, prefs, args.preferences, seed=args.seed, epochs=args.epochs,
-                                    log=None if args.quiet else _log)
+                                    log=None if args.quiet else _log, device=resolve_device(args.device))
     model.save(out, force=args.force)
     if not args.quiet:
         print(f"wrote {out}")
@@ -125,7 +130,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
     if not args.threshold > 0:
         raise WorkbenchError(f"--threshold must be positive, not {args.threshold}")
     cfg = AdaptConfig(mu=args.threshold, seed=args.seed, rule=args.rule, feature_guard=not args.no_feature_guard,
-                      keep_familiar=not args.no_keep_familiar)
+                      keep_familiar=not args.no_keep_familiar, device=resolve_device(args.device))
     with full_verification(not args.no_verify):
         plus, report = adapt(args.model, args.known, args.novel, cfg, log=None if args.quiet else _log,
                              retrain=not args.dry_run,

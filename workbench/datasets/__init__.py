@@ -4,7 +4,8 @@ from .checksums import full_verification
 from .describe import describe, format_describe
 from .info import FORMAT_VERSION, DatasetInfo, PatchInfo, SourceInfo
 from .reader import Dataset, load
-from .writer import DatasetWriter, merge
+from .shards import merge
+from .writer import DatasetWriter
 
 __all__ = ["FORMAT_VERSION", "Dataset", "DatasetInfo", "DatasetWriter", "PatchInfo", "SourceInfo", "describe",
            "format_describe", "full_verification", "load", "merge"]

@@ -30,6 +30,9 @@ def describe(ds: Dataset) -> dict[str, Any]:
         "duration_s": _total_duration(info.sources),
         # file -> "sha256" (size and hash matched info.json on load) or "size" (size only); {}: none recorded
         "checked": dict(ds.checked),
+        # version 2: each shard's folder (relative to the dataset), samples and recordings; None: version 1
+        "shards": None if info.shards is None else [
+            {"path": s.path, "n_samples": s.n_samples, "n_sources": s.n_sources} for s in info.shards],
         "sources": [{"path": s.path, "sha256": s.sha256, "format": s.format, "duration_s": s.duration_s,
                      "n_samples": s.n_samples, "dropped": dict(s.dropped), "warnings": list(s.warnings)}
                     for s in info.sources],
@@ -53,6 +56,7 @@ def format_describe(d: dict[str, Any]) -> str:
         f"features  {d['n_features']} ({used}{'; no ' + missing if missing else ''})",
         f"terrain   {terr}",
         f"checksums {_checked(d['checked'])}",
+        f"shards    {_shards(d['shards'])}",
     ]
     if d["sources"]:
         lines.append("sources")
@@ -62,6 +66,17 @@ def format_describe(d: dict[str, Any]) -> str:
                      + (f"  dropped: {dropped}" if dropped else ""))
         lines += [f"       warning: {w}" for w in s["warnings"]]
     return "\n".join(lines)
+
+
+def _shards(shards: list[dict[str, Any]] | None) -> str:
+    if shards is None:
+        return "none (a version-1 dataset: its files are in its own folder)"
+    if not shards:
+        return "0"
+    sizes = [s["n_samples"] for s in shards]
+    span = shards[0]["path"] if len(shards) == 1 else f"{shards[0]['path']} .. {shards[-1]['path']}"
+    return (f"{len(shards)} ({span}; {min(sizes)}-{max(sizes)} samples each, "
+            f"{sum(s['n_sources'] for s in shards)} recordings)")
 
 
 def _checked(checked: dict[str, str]) -> str:

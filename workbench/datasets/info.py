@@ -15,8 +15,11 @@ from .stats import NULL_KEY
 FORMAT_NAME = "workbench-dataset"
 # Bump when a reader of the old version would misread a new dataset. Not bumped for `checksums` (added later,
 # optional): a version-1 reader ignores the key and reads the dataset correctly, and datasets without it load.
-FORMAT_VERSION = 1
+# Version 2 lists shards (each a version-1 dataset of its own, usually one recording) instead of holding files.
+FORMAT_VERSION = 2
+SHARD_VERSION = 1  # a shard's own info.json: the one-folder layout of version 1
 INFO_FILE = "info.json"
+SHARDS_DIR = "shards"
 FILES = {"samples": "samples.parquet", "patches": "patches.npy", "views": "views.npy"}
 CHANNELS = 3  # patches are RGB
 
@@ -56,6 +59,17 @@ class SourceInfo:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class ShardRef:
+    path: str  # the shard's folder, relative to the dataset folder (always inside it)
+    n_samples: int  # its rows
+    n_sources: int  # its recordings (the dataset's sources are the shards' in order)
+    info_sha256: str  # sha256 of its info.json, which records its files' sizes and hashes
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
 @dataclass
 class DatasetInfo:
     n_samples: int  # rows in samples.parquet, first axis of patches.npy and views.npy
@@ -70,12 +84,15 @@ class DatasetInfo:
     # role -> {"size_bytes", "sha256"} of its file, as written; None in datasets written before they were recorded
     checksums: dict[str, dict[str, Any]] | None = None
     format: str = FORMAT_NAME  # always "workbench-dataset"
-    version: int = FORMAT_VERSION  # on-disk format version
+    version: int = SHARD_VERSION  # on-disk format version: 1 holds files, 2 lists shards
+    shards: list[ShardRef] | None = None  # version 2: the shards, in order; None in a version-1 folder
 
     def to_dict(self) -> dict[str, Any]:
         checksums = {} if self.checksums is None else {"checksums": {r: dict(c) for r, c in self.checksums.items()}}
+        layout: dict[str, Any] = ({"files": dict(self.files), **checksums} if self.shards is None else
+                                  {"shards": [s.to_dict() for s in self.shards]})
         return {
-            **checksums,
+            **layout,
             "format": self.format,
             "version": self.version,
             "tool": dict(self.tool),
@@ -86,7 +103,6 @@ class DatasetInfo:
             "config": self.config,
             "per_terrain": dict(self.per_terrain),
             "sources": [s.to_dict() for s in self.sources],
-            "files": dict(self.files),
         }
 
     def to_json(self) -> str:
@@ -121,12 +137,15 @@ class DatasetInfo:
         groups = v.key(features, "groups", dict, "features.")
         if not all(isinstance(n, str) for n in names) or not all(isinstance(g, bool) for g in groups.values()):
             raise WorkbenchError("features.names must be strings and features.groups booleans", path)
-        files = v.key(data, "files", dict)
-        for role in FILES:
-            name = v.key(files, role, str, "files.")
-            # A file name, never a path: a dataset must not point the reader outside its own directory.
-            if not name or Path(name).name != name or name in (".", ".."):
-                raise WorkbenchError(f"files.{role} must be a plain file name, not {name!r}", path)
+        shards = [v.shard(s, i) for i, s in enumerate(v.key(data, "shards", list))] if version >= 2 else None
+        files = dict(FILES)
+        if shards is None:
+            files = v.key(data, "files", dict)
+            for role in FILES:
+                name = v.key(files, role, str, "files.")
+                # A file name, never a path: a dataset must not point the reader outside its own directory.
+                if not name or Path(name).name != name or name in (".", ".."):
+                    raise WorkbenchError(f"files.{role} must be a plain file name, not {name!r}", path)
         per_terrain = v.key(data, "per_terrain", dict)
         if not all(_is_count(n) for n in per_terrain.values()):
             raise WorkbenchError("per_terrain counts must be non-negative integers", path)
@@ -148,7 +167,8 @@ class DatasetInfo:
             per_terrain={str(k): int(n) for k, n in per_terrain.items()},
             sources=[v.source(s, i) for i, s in enumerate(v.key(data, "sources", list))],
             files={role: files[role] for role in FILES},
-            checksums=validate_checksums(data.get("checksums"), FILES, path),
+            checksums=validate_checksums(data.get("checksums"), FILES, path) if shards is None else None,
+            shards=shards,
         )
 
 
@@ -227,6 +247,20 @@ class _Validator:
         if key not in obj:
             raise WorkbenchError(f"{where}{key} is missing", self.path)
         return self.need(obj[key], types, f"{where}{key}")
+
+    def shard(self, s: Any, i: int) -> ShardRef:
+        where = f"shards[{i}]."
+        self.need(s, dict, f"shards[{i}]")
+        rel = self.key(s, "path", str, where)
+        # Relative and inside the dataset: a dataset must not point the reader elsewhere.
+        parts = Path(rel).parts
+        if not parts or Path(rel).is_absolute() or ".." in parts or parts[0] != SHARDS_DIR:
+            raise WorkbenchError(f"{where}path must be a folder under {SHARDS_DIR}/, not {rel!r}", self.path)
+        n, k = self.key(s, "n_samples", int, where), self.key(s, "n_sources", int, where)
+        digest = self.key(s, "info_sha256", str, where)
+        if not (_is_count(n) and _is_count(k) and len(digest) == 64):
+            raise WorkbenchError(f"{where}: bad n_samples, n_sources or info_sha256", self.path)
+        return ShardRef(rel, n, k, digest)
 
     def source(self, s: Any, i: int) -> SourceInfo:
         where = f"sources[{i}]."

@@ -1,5 +1,5 @@
-"""Load one dataset (patches memory-mapped) or several concatenated, validating every file against info.json
-(its sizes and hashes, see checksums.py, and its contents)."""
+"""Load one dataset (a version-1 folder, or a version-2 list of shards) or several concatenated, validating every
+file against its info.json (sizes and hashes, see checksums.py, and contents); patches are read on demand."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -14,8 +15,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..errors import WorkbenchError
+from ..hashing import sha256_bytes
 from .checksums import check_files
-from .info import CHANNELS, DatasetInfo, check_compatible, combine, read_info
+from .info import CHANNELS, INFO_FILE, DatasetInfo, check_compatible, combine, read_info
+from .patch_store import PatchStore, concat_patches
+
+if TYPE_CHECKING:
+    from .torch_dataset import SampleDataset
 
 # samples.parquet columns besides `features`, in file order, with their Arrow types.
 SAMPLE_COLUMNS = {
@@ -43,7 +49,7 @@ class Dataset:
     info: DatasetInfo  # their info.json (combined where several were loaded)
     samples: pd.DataFrame  # one row per sample: the sample columns, without features
     features: np.ndarray  # float32 [N, F] proprioceptive features
-    patches: np.ndarray  # uint8 [N, V, S, S, 3] RGB patches; a read-only memmap for a single dataset
+    patches: PatchStore | np.ndarray  # uint8 [N, V, S, S, 3] RGB patches, read from the files on demand
     views: np.ndarray  # bool [N, V]: which views of each sample hold a real patch
     # file path -> "sha256" (its size and hash matched info.json on load) or "size" (its size only); empty for a
     # dataset whose info.json records no checksums
@@ -70,6 +76,14 @@ class Dataset:
 
     def __len__(self) -> int:
         return len(self.samples)
+
+    def torch(self) -> SampleDataset:
+        """The samples as a `torch.utils.data.Dataset` of dicts of tensors (see `torch_dataset.SampleDataset`),
+        reading patches from the files as items are asked for: use it with a `DataLoader` and workers."""
+        from .torch_dataset import SampleDataset
+
+        return SampleDataset(self.patches, self.views, self.features, list(self.labels),
+                             self.samples["time_s"].to_numpy(), self.samples["source"].to_numpy())
 
     def __repr__(self) -> str:
         where = self.path if self.path is not None else [str(p) for p in self.paths]
@@ -101,7 +115,7 @@ def concatenate(parts: list[Dataset]) -> Dataset:
         info=combine([d.info for d in parts]),
         samples=samples,
         features=features,
-        patches=np.concatenate([d.patches for d in parts]),
+        patches=concat_patches([d.patches for d in parts]),
         views=np.concatenate([d.views for d in parts]),
         checked={k: v for d in parts for k, v in d.checked.items()},
     )
@@ -145,10 +159,53 @@ def _name(d: Dataset) -> object:
 
 def _load_one(path: Path, verify: bool | None = None) -> Dataset:
     info = read_info(path)
+    if info.shards is None:
+        return _load_folder(path, info, verify)
+    parts = []
+    for i, ref in enumerate(info.shards):
+        folder = path / ref.path
+        try:
+            raw = (folder / INFO_FILE).read_bytes()
+        except FileNotFoundError:
+            raise WorkbenchError(f"shard {i} is missing (the dataset is incomplete)", folder) from None
+        except OSError as e:
+            raise WorkbenchError(f"cannot read ({e.strerror})", folder / INFO_FILE) from None
+        if sha256_bytes(raw) != ref.info_sha256:
+            raise WorkbenchError("sha256 differs from the dataset's info.json (the shard was changed or replaced)",
+                                 folder / INFO_FILE)
+        shard = _load_folder(folder, DatasetInfo.from_json(raw.decode("utf-8", "replace"), folder / INFO_FILE),
+                             verify)
+        if len(shard) != ref.n_samples or len(shard.info.sources) != ref.n_sources:
+            raise WorkbenchError(f"holds {len(shard)} samples of {len(shard.info.sources)} recordings, the dataset's "
+                                 f"info.json says {ref.n_samples} of {ref.n_sources}", folder)
+        parts.append(shard)
+    if not parts:
+        return _empty(path, info)
+    whole = concatenate(parts)
+    if len(whole) != info.n_samples or len(whole.info.sources) != len(info.sources):
+        raise WorkbenchError(f"its shards hold {len(whole)} samples of {len(whole.info.sources)} recordings, "
+                             f"info.json says {info.n_samples} of {len(info.sources)}", path / INFO_FILE)
+    return Dataset(paths=[path], info=info, samples=whole.samples, features=whole.features, patches=whole.patches,
+                   views=whole.views, checked=whole.checked)
+
+
+def _empty(path: Path, info: DatasetInfo) -> Dataset:
+    s = info.patch.size_px
+    samples = pd.DataFrame({name: pd.Series([], dtype=object if pa.types.is_string(t) else t.to_pandas_dtype())
+                            for name, t in SAMPLE_COLUMNS.items()})
+    return Dataset(paths=[path], info=info, samples=samples,
+                   features=np.zeros((0, len(info.features.names)), np.float32),
+                   patches=np.zeros((0, info.n_views, s, s, CHANNELS), np.uint8),
+                   views=np.zeros((0, info.n_views), bool))
+
+
+def _load_folder(path: Path, info: DatasetInfo, verify: bool | None) -> Dataset:
+    """A dataset whose files are in its own folder: version 1, and every shard of version 2."""
     checked = check_files(path, info.files, info.checksums, verify)  # first, so that damage is named as such
     n, v, s = info.n_samples, info.n_views, info.patch.size_px
     samples, features = _read_samples(path / info.files["samples"], info)
-    patches = _read_npy(path / info.files["patches"], np.uint8, (n, v, s, s, CHANNELS), mmap=True)
+    _read_npy(path / info.files["patches"], np.uint8, (n, v, s, s, CHANNELS), mmap=True)  # checks header and size
+    patches = PatchStore([path / info.files["patches"]], (v, s, s, CHANNELS))
     views = _read_npy(path / info.files["views"], np.bool_, (n, v), mmap=False)
     return Dataset(paths=[path], info=info, samples=samples, features=features, patches=patches, views=views,
                    checked=checked)

@@ -1,4 +1,5 @@
-"""Write a dataset atomically with bounded memory (patches go straight to a memmap), and merge datasets into one."""
+"""Write a one-folder dataset (a version-2 dataset's shard, or a version-1 dataset) atomically, with bounded memory:
+patches go to the file by positioned writes as they come."""
 
 from __future__ import annotations
 
@@ -14,16 +15,14 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..errors import WorkbenchError
 from ..files import check_out, install, partial_path, remove
 from .checksums import record_files
-from .info import CHANNELS, FILES, INFO_FILE, DatasetInfo, FeatureInfo, PatchInfo, SourceInfo, combine
-from .reader import SAMPLE_COLUMNS, _load_one, check_all, concat_rows, sample_schema
+from .info import CHANNELS, FILES, INFO_FILE, DatasetInfo, FeatureInfo, PatchInfo, SourceInfo
+from .reader import SAMPLE_COLUMNS, sample_schema
 from .stats import counts_to_json, per_terrain_counts
 
 ROW_GROUP_SIZE = 65536  # fixed, so that the same rows always give the same parquet bytes
 COMPRESSION = "zstd"
-MERGE_CHUNK_BYTES = 8 * 1024 * 1024  # patch bytes copied at a time by merge(): bounds its memory
 _NONE = object()  # "no bad value found", distinct from every value a column can hold
 
 
@@ -55,7 +54,7 @@ class DatasetWriter:
         self.force = force
         self.patch = patch if patch is not None else PatchInfo()
         self.out.parent.mkdir(parents=True, exist_ok=True)
-        check_out(self.out, force, replaceable=_replaceable, what="dataset")
+        check_out(self.out, force, replaceable=replaceable, what="dataset")
         self._rows: pa.Table | None = None
         self._sources: list[SourceInfo] = []
         self._views = np.zeros((self.n_samples, self.n_views), dtype=bool)  # N*V bytes: small enough to hold
@@ -194,7 +193,7 @@ class DatasetWriter:
 
     def _install(self) -> None:
         # Checked again at the end: another process may have put something at `out` during the work.
-        check_out(self.out, self.force, replaceable=_replaceable, what="dataset")
+        check_out(self.out, self.force, replaceable=replaceable, what="dataset")
         install(self._tmp, self.out)
 
     def abort(self) -> None:
@@ -220,47 +219,7 @@ class DatasetWriter:
             self.abort()
 
 
-def merge(inputs: Sequence[str | os.PathLike], out: str | os.PathLike, force: bool = False) -> Path:
-    """Concatenate datasets in order into one at `out` (sources renumbered), copying patches in bounded chunks.
-    Every input file is hashed first, so that damage in one is not copied under fresh checksums."""
-    if not inputs:
-        raise WorkbenchError("merge needs at least one dataset")
-    parts = [_load_one(Path(p), verify=True) for p in inputs]
-    check_all(parts)
-    info = combine([d.info for d in parts])
-    samples, features = concat_rows(parts)
-    columns = {name: samples[name].to_numpy() for name in SAMPLE_COLUMNS}
-    columns["id"], columns["terrain"] = list(samples["id"]), list(samples["terrain"])
-    columns["features"] = features
-    with DatasetWriter(out, info.n_samples, info.n_views, info.features.names, info.features.groups, info.config,
-                       force=force, patch=info.patch) as w:
-        for s in info.sources:
-            w.add_source(s)
-        w.set_rows(columns)
-        per_sample = max(1, int(np.prod(parts[0].patches.shape[1:])))
-        chunk = max(1, MERGE_CHUNK_BYTES // per_sample)
-        start = 0
-        for d in parts:
-            for a in range(0, len(d), chunk):
-                block = read_patch_block(d.paths[0], a, chunk, d.patches.shape)
-                w.set_patch_block(start + a, block, d.views[a:a + chunk])
-            start += len(d)
-    return Path(out)
-
-
-def read_patch_block(folder: Path, start: int, n: int, shape: tuple[int, ...]) -> np.ndarray:
-    """Patches start..start+n of a dataset by plain reads (a memmap's pages would count as this process's memory)."""
-    n = max(0, min(n, shape[0] - start))
-    per = int(np.prod(shape[1:]))
-    with open(Path(folder) / FILES["patches"], "rb") as f:
-        np.lib.format.read_magic(f)
-        np.lib.format.read_array_header_1_0(f)
-        f.seek(f.tell() + start * per)
-        data = f.read(n * per)
-    return np.frombuffer(data, np.uint8).reshape(n, *shape[1:])
-
-
-def _replaceable(out: Path) -> bool:
+def replaceable(out: Path) -> bool:
     """--force replaces a dataset (or an empty folder), never anything else: a mistyped --out must not delete
     someone's folder."""
     if out.is_symlink():

@@ -13,12 +13,14 @@ import numpy as np
 
 from .. import __version__
 from ..errors import WorkbenchError
+from ..executors import Executor, Inline, TaskFailed
 from ..export.runtime import OnnxCosts, onnx_costs
 from ..export.sessions import require_onnx
+from ..models.model import PaternModel
 from ..models.preferences import Preferences
 from ..plan.costmap import CostBackend
 from .closed_loop import LoopConfig, StepRecorder, run_trial
-from .metrics import trial_metrics
+from .metrics import TrialMetrics, trial_metrics
 from .names import ABLATIONS, COST_BACKENDS, CROSS_WORLD
 from .reference import ReferenceConfig
 from .suite import Suite, SuiteConfig
@@ -73,10 +75,12 @@ def cells(envs: list[str], methods: list[str], ablations: bool = False, cross_wo
 def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[str], work: Path,
              cfg: EvaluateConfig = EvaluateConfig(), truth: Preferences = OPERATOR_TRUTH,
              log: Callable[[str], None] | None = None, progress: Callable[[int, int], None] | None = None,
-             recorder: StepRecorder | None = None) -> tuple[Results, dict]:
-    """(results, provenance). `progress(done, total)` after each trial; `recorder` sees every step."""
+             recorder: StepRecorder | None = None, executor: Executor | None = None) -> tuple[Results, dict]:
+    """(results, provenance). `progress(done, total)` after each trial; `recorder` sees every step (in this
+    process: with `Inline` only). `executor` runs the trials (default: one after another, here)."""
     cfg.validate()
     log = log or (lambda msg: None)
+    executor = executor or Inline()
     unknown = [m for m in methods if m not in METHODS] + [e for e in envs if e not in ENVS]
     if unknown:
         raise WorkbenchError(f"unknown method or environment: {', '.join(unknown)}")
@@ -92,28 +96,37 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
     if recorder is not None:
         for w in worlds.values():
             recorder.world(w.key, w.sim.world, w.reference)
-    results, n_done, total = Results(), 0, len(todo) * cfg.trials
+    # Every model is built here first, in table order as before; then each (environment, row, trial) is a task.
     exports: dict[str, CostBackend] = {}
+    models: dict[str, PaternModel] = {}
+    tasks, degenerate = [], []
     for env, row in todo:
         world: EvalWorld = worlds[env]
         method, adapt_world = ("patern+", others[env]) if row == CROSS_WORLD else (row, world)
         model = suite.model(method, world, adapt_world)
-        if model is not None and suite.provenance[suite.name(method, adapt_world)]["degenerate"]:
-            results.mark_degenerate(row, env)
-        sim = world.sim
         name = suite.name(method, adapt_world)
-        if model is not None and cfg.cost_backend == "onnx" and name not in exports:
-            exports[name] = onnx_costs(suite.folders[name], work / "exports" / name)  # the exported files drive
-        costs = exports.get(name) if model is not None else None
-        for k in range(cfg.trials):
-            trial = run_trial(world.course, model, seed=hash_seed(cfg.seed, k), cfg=cfg.loop, recorder=recorder,
-                              label=(_entity(row), env, k), costs=costs)
-            # Scored from the trial's own jittered start, against the reference from there.
-            results.add(row, env, trial_metrics(trial.path, world.reference_from(trial.start), sim.world,
-                                                world.rank, trial.reached_goal, trial.duration_s, goal=world.goal))
-            n_done += 1
-            if progress is not None:
-                progress(n_done, total)
+        if model is not None:
+            models[name] = model
+            if suite.provenance[name]["degenerate"]:
+                degenerate.append((row, env))
+            if cfg.cost_backend == "onnx" and name not in exports:
+                exports[name] = onnx_costs(suite.folders[name], work / "exports" / name)  # the exported files drive
+        tasks += [TrialTask(row, env, k, hash_seed(cfg.seed, k), name if model is not None else None)
+                  for k in range(cfg.trials)]
+    shared = Shared(worlds, models, {n: b.folder for n, b in exports.items() if isinstance(b, OnnxCosts)}, cfg.loop,
+                    exports, recorder)
+    metrics: dict[int, TrialMetrics] = {}
+    for i, result in executor.map(run_one, tasks, shared):
+        if isinstance(result, TaskFailed):
+            raise WorkbenchError(result.message)
+        metrics[i] = result
+        if progress is not None:
+            progress(len(metrics), len(tasks))
+    results = Results()
+    for row, env in degenerate:
+        results.mark_degenerate(row, env)
+    for i, task in enumerate(tasks):  # in the sequential run's order, whatever order they finished in
+        results.add(task.row, task.env, metrics[i])
     provenance = {
         "workbench_version": __version__, "python": platform.python_version(),
         "model": {"path": str(model_path), "sha256": suite.inputs["model"]},
@@ -124,9 +137,50 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         "models": suite.provenance,
         "exports": {n: {"folder": str(b.folder), "bev_cost_sha256": b.meta["graphs"]["bev_cost"]["sha256"]}
                     for n, b in exports.items() if isinstance(b, OnnxCosts)},
+        "executor": executor.name,
         "wall_s": round(time.perf_counter() - t0, 1),
     }
     return results, provenance
+
+
+@dataclass(frozen=True)
+class TrialTask:
+    """One scored trial: what an executor's worker needs beside the shared worlds and models."""
+    row: str  # the table row (a method, an ablation, the other world's PATERN⁺)
+    env: str
+    k: int  # the trial's number in its cell
+    seed: int  # hash_seed(cfg.seed, k): the same for every row
+    model: str | None  # the name of the model it drives with; None: the geometric planner
+
+
+@dataclass
+class Shared:
+    """What every trial reads, sent to each worker once. The live cost backends and the recorder stay in this
+    process; a worker opens the exported graphs (`exports`, on a filesystem it sees) itself."""
+    worlds: dict[str, EvalWorld]
+    models: dict[str, PaternModel]
+    exports: dict[str, Path]  # model name -> its `workbench export` folder (--cost-backend onnx)
+    loop: LoopConfig
+    costs: dict[str, CostBackend] = field(default_factory=dict)
+    recorder: StepRecorder | None = None
+
+    def __getstate__(self) -> dict:
+        return {**vars(self), "costs": {}, "recorder": None}
+
+
+def run_one(shared: Shared, task: TrialTask) -> TrialMetrics:
+    """Drive one trial and score it from its own jittered start, against the reference from there."""
+    world = shared.worlds[task.env]
+    model = shared.models[task.model] if task.model is not None else None
+    costs = None
+    if task.model is not None and task.model in shared.exports:
+        if task.model not in shared.costs:  # in a worker, on its first trial of this model: one thread
+            shared.costs[task.model] = OnnxCosts(shared.exports[task.model], threads=1)
+        costs = shared.costs[task.model]
+    trial = run_trial(world.course, model, seed=task.seed, cfg=shared.loop, recorder=shared.recorder,
+                      label=(_entity(task.row), task.env, task.k), costs=costs)
+    return trial_metrics(trial.path, world.reference_from(trial.start), world.sim.world, world.rank,
+                         trial.reached_goal, trial.duration_s, goal=world.goal)
 
 
 def _entity(row: str) -> str:

@@ -20,7 +20,8 @@ from ..datasets.reader import load as load_dataset
 from ..errors import WorkbenchError
 from ..files import write_text
 from ..hashing import sha256
-from ..ingest.pipeline import Labels, ingest
+from ..ingest.fleet import ingest
+from ..ingest.pipeline import Labels
 from ..models.data import check_schema, ingest_config_of, train_from_datasets
 from ..models.model import PaternModel, load
 from ..models.preferences import Preferences

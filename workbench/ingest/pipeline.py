@@ -1,10 +1,9 @@
-"""Ingest: recordings → a labeled, paired vision/proprio dataset, one shard per recording merged in input order."""
+"""Ingest: recordings → a labeled, paired vision/proprio dataset of one shard per recording, in input order; the
+shards are written by any executor straight into the dataset being built, and kept for `resume` if some fail."""
 
 from __future__ import annotations
 
 import dataclasses
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,13 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..datasets import DatasetWriter, merge
+from ..datasets import DatasetWriter
 from ..datasets.info import PatchInfo, SourceInfo
 from ..datasets.stats import per_terrain_counts
 from ..errors import WorkbenchError
 from ..hashing import sha256
 from ..ros.reader import open_recording
-from ..workers import process_pool
 from . import labels as labelling
 from .calibration import calibrate
 from .config import IngestConfig
@@ -101,40 +99,3 @@ def _config_dict(config: IngestConfig) -> dict:
     return d
 
 
-def _shard_job(args) -> ShardReport:
-    return ingest_recording(*args)
-
-
-def ingest(paths: list[str | Path], out: str | Path, config: IngestConfig, labels: Labels, jobs: int = 1,
-           force: bool = False, on_shard: Callable[[ShardReport], None] | None = None,
-           progress: Callable[[str, float], None] | None = None) -> list[ShardReport]:
-    """Ingest every recording into a shard (in parallel with `jobs`) and merge them, in input order, into `out`."""
-    config.validate()
-    out = Path(out)
-    if out.exists() and not force:
-        raise WorkbenchError("already exists (pass force=True to replace it)", out)
-    if not out.parent.exists():
-        raise WorkbenchError("output folder does not exist", out.parent)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.shards-", dir=out.parent))
-    try:
-        shard_dirs = [tmp / f"shard-{i:05d}" for i in range(len(paths))]
-        tasks = [(p, d, config, labels, str(i)) for i, (p, d) in enumerate(zip(paths, shard_dirs))]
-        reports: list[ShardReport] = []
-        if jobs <= 1 or len(paths) == 1:
-            for i, task in enumerate(tasks):
-                cb = (lambda stage, f, i=i: progress(stage, (i + f) / len(tasks))) if progress else None
-                reports.append(ingest_recording(*task, progress=cb))
-                if on_shard:
-                    on_shard(reports[-1])
-        else:
-            with process_pool(jobs) as pool:
-                for i, rep in enumerate(pool.map(_shard_job, tasks)):
-                    reports.append(rep)
-                    if on_shard:
-                        on_shard(rep)
-                    if progress:
-                        progress("shards", (i + 1) / len(tasks))
-        merge(shard_dirs, out, force=force)
-        return reports
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..config import from_dict
 from ..datasets import load
+from ..datasets.patch_store import take_rows
 from ..datasets.reader import Dataset
 from ..errors import WorkbenchError
 from ..hashing import sha256
@@ -26,7 +27,8 @@ def training_data(ds: Dataset, idx: np.ndarray, labels: np.ndarray) -> TrainingD
     finite are refused (ingest never writes them: the dataset was damaged or edited)."""
     features = ds.features[idx]
     check_finite(features, ds.path or ", ".join(map(str, ds.paths)))
-    return TrainingData(np.asarray(ds.patches[idx]), ds.views[idx], features, labels,
+    # The patches stay on disk (read as training asks for them): memory does not grow with the data.
+    return TrainingData(take_rows(ds.patches, idx), ds.views[idx], features, labels,
                         ds.samples["source"].to_numpy()[idx], ds.samples["time_s"].to_numpy()[idx])
 
 
@@ -100,12 +102,14 @@ def labeled_data(paths: Sequence[str], prefs: Preferences, prefs_path: object) -
 
 def train_from_datasets(paths: Sequence[str], prefs: Preferences, prefs_path: object, *, seed: int = 0,
                         epochs: int | None = None, log: Callable[[str], None] | None = None,
-                        config: TrainConfig | None = None) -> PaternModel:
-    """PATERN⁻ trained on labeled datasets; `epochs` caps every network's epochs."""
+                        config: TrainConfig | None = None, device: str | None = None) -> PaternModel:
+    """PATERN⁻ trained on labeled datasets; `epochs` caps every network's epochs; `device` (cpu, cuda) overrides
+    the config's."""
     data, meta = labeled_data(paths, prefs, prefs_path)
     cfg = config or TrainConfig()
-    caps = {"epochs": epochs, "utility_epochs": min(epochs, cfg.utility_epochs)} if epochs else {}
-    cfg = dataclasses.replace(cfg, seed=seed, **caps)
+    if epochs:
+        cfg = dataclasses.replace(cfg, epochs=epochs, utility_epochs=min(epochs, cfg.utility_epochs))
+    cfg = dataclasses.replace(cfg, seed=seed, device=device or cfg.device)
     return train(data, dataclasses.replace(meta, preferences_file=str(prefs_path)), cfg, log=log)
 
 

@@ -14,6 +14,7 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
+from ..datasets.patch_store import Patches
 from ..errors import WorkbenchError
 from ..files import atomic_output, check_out
 from ..records import RecordError, from_json, to_json
@@ -28,6 +29,7 @@ META_FILE, WEIGHTS_FILE = "model.json", "model.safetensors"
 # moved together, or read from another directory, still find each other. Absent: as the command was given them.
 MODEL_RELATIVE = "relative to the model folder"
 _NETS = ("f_vis", "f_pro", "u_vis", "u_pro")
+EMBED_BLOCK = 4096  # patches read and embedded at a time by embed_views (50 MB of 64x64 RGB): bounds its memory
 
 
 class PaternModel:
@@ -53,6 +55,19 @@ class PaternModel:
             m.eval()
         return self
 
+    def to(self, device: torch.device) -> PaternModel:
+        """Move every network to `device`; the numpy methods below send their inputs there and bring results back."""
+        for m in self.modules().values():
+            m.to(device)
+        return self
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.f_vis.parameters()).device
+
+    def _tensor(self, array: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.ascontiguousarray(array)).to(self.device)
+
     @property
     def preferences(self) -> Preferences:
         return parse(self.meta.preferences)
@@ -68,30 +83,34 @@ class PaternModel:
     @torch.no_grad()
     def embed_patches(self, patches: np.ndarray, batch: int = 512) -> np.ndarray:
         """φ_vis of uint8 RGB patches (N, 64, 64, 3)."""
-        out = [self.f_vis(torch.from_numpy(np.ascontiguousarray(patches[i:i + batch])).permute(0, 3, 1, 2)).numpy()
+        out = [self.f_vis(self._tensor(patches[i:i + batch]).permute(0, 3, 1, 2)).cpu().numpy()
                for i in range(0, len(patches), batch)]
         return np.concatenate(out) if out else np.zeros((0, self.arch.embed_dim), np.float32)
 
-    def embed_views(self, patches: np.ndarray, views: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def embed_views(self, patches: Patches, views: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For samples of V views (N, V, 64, 64, 3) with validity (N, V): φ_vis of every view (N, V, 8) and
         u_vis averaged over each sample's valid views (N,)."""
         n, v = views.shape
-        phi = self.embed_patches(patches.reshape(-1, *patches.shape[2:])).reshape(n, v, -1)
+        # In blocks of samples: `patches` may be a store on disk that is never read whole.
+        step = max(1, EMBED_BLOCK // max(v, 1))
+        phi = np.concatenate([self.embed_patches(np.asarray(patches[i:i + step]).reshape(-1, *patches.shape[2:]))
+                              .reshape(-1, v, self.arch.embed_dim) for i in range(0, n, step)]
+                             ) if n else np.zeros((0, v, self.arch.embed_dim), np.float32)
         u = self.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(n, v)
         return phi, (u * views).sum(1) / np.maximum(views.sum(1), 1)
 
     @torch.no_grad()
     def embed_features(self, features: np.ndarray) -> np.ndarray:
         """φ_pro of raw proprioceptive feature vectors (N, F); normalisation is part of the model."""
-        return self.f_pro(torch.from_numpy(self.normalize(features))).numpy()
+        return self.f_pro(self._tensor(self.normalize(features))).cpu().numpy()
 
     @torch.no_grad()
     def utility_vis(self, phi_vis: np.ndarray) -> np.ndarray:
-        return self.u_vis(torch.from_numpy(np.asarray(phi_vis, np.float32))).numpy()
+        return self.u_vis(self._tensor(np.asarray(phi_vis, np.float32))).cpu().numpy()
 
     @torch.no_grad()
     def utility_pro(self, phi_pro: np.ndarray) -> np.ndarray:
-        return self.u_pro(torch.from_numpy(np.asarray(phi_pro, np.float32))).numpy()
+        return self.u_pro(self._tensor(np.asarray(phi_pro, np.float32))).cpu().numpy()
 
     def cost(self, patches: np.ndarray) -> np.ndarray:
         """The planning cost exp(-u_vis(f_vis(patch))) of each patch."""

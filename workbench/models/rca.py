@@ -89,7 +89,7 @@ def train_rca(data: TrainingData, meta: ModelMeta, cfg: RcaConfig, *, log: Calla
     net = nn.Sequential(model.f_vis, model.u_vis)  # one module: _fit's optimiser and early stopping see both
 
     def step(batch: np.ndarray) -> torch.Tensor:
-        pred = net(_images(data, batch, _pick_view(data.views, batch, rng)))
+        pred = net(_images(data, batch, _pick_view(data.views, batch, rng), torch.device("cpu")))
         return ((pred - target[batch]) ** 2).mean()
 
     def val() -> float:

@@ -13,6 +13,7 @@ import torch
 from torch import nn
 
 from .. import __version__
+from ..datasets.patch_store import Patches
 from . import metrics as M
 from .meta import Metrics, ModelMeta, TrainingRecord
 from .model import PaternModel
@@ -40,6 +41,7 @@ class TrainConfig:
     knn_k: int = 5  # neighbours for the k-NN terrain accuracy
     threads: int = 2  # torch CPU threads; fixed so that the same seed gives the same weights
     feature_noise: float = 0.3  # augmentation of f_pro's inputs, in standard deviations of each feature
+    device: str = "cpu"  # where the networks train: cpu | cuda (a CLI's "auto" is resolved before this)
 
 
 def config_of(meta: ModelMeta) -> TrainConfig:
@@ -56,7 +58,7 @@ def versions() -> dict[str, str]:
 
 @dataclass
 class TrainingData:
-    patches: np.ndarray  # (N, V, 64, 64, 3) uint8
+    patches: Patches  # (N, V, 64, 64, 3) uint8, in memory or read from the dataset's files as needed
     views: np.ndarray  # (N, V) bool
     features: np.ndarray  # (N, F) float32, raw
     labels: np.ndarray  # (N,) terrain names (str)
@@ -141,23 +143,25 @@ def _batches(items: np.ndarray, size: int, rng: np.random.Generator) -> list[np.
     return [items[order[i:i + size]] for i in range(0, len(items), size)]
 
 
-def _images(data: TrainingData, idx: np.ndarray, views: np.ndarray) -> torch.Tensor:
-    return torch.from_numpy(np.ascontiguousarray(data.patches[idx, views])).permute(0, 3, 1, 2)
+def _images(data: TrainingData, idx: np.ndarray, views: np.ndarray, device: torch.device) -> torch.Tensor:
+    # One view of each sample, read from wherever the patches are (a store on disk reads only those bytes).
+    return torch.from_numpy(np.ascontiguousarray(data.patches[idx, views])).to(device).permute(0, 3, 1, 2)
 
 
 def train_visual(model: PaternModel, data: TrainingData, tr: np.ndarray, va: np.ndarray, cfg: TrainConfig,
                  rng: np.random.Generator, log=None) -> dict:
     loss = nn.TripletMarginLoss(margin=cfg.margin, swap=True)
+    dev = torch.device(cfg.device)
     va_trip = _triplets(data.labels, va, np.random.default_rng(cfg.seed + 1))
     va_views = [np.zeros(len(t), int) for t in va_trip]  # the nearest view, fixed: a steady yardstick
 
     def step(batch: np.ndarray) -> torch.Tensor:
         a, p, n = batch.T
-        embs = [model.f_vis(_images(data, x, _pick_view(data.views, x, rng))) for x in (a, p, n)]
+        embs = [model.f_vis(_images(data, x, _pick_view(data.views, x, rng), dev)) for x in (a, p, n)]
         return loss(*embs)
 
     def val() -> float:
-        embs = [model.f_vis(_images(data, x, v)) for x, v in zip(va_trip, va_views)]
+        embs = [model.f_vis(_images(data, x, v, dev)) for x, v in zip(va_trip, va_views)]
         return float(loss(*embs))
 
     return _fit(model.f_vis, step, val, lambda e: _batches(np.stack(_triplets(data.labels, tr, rng), 1),
@@ -167,9 +171,10 @@ def train_visual(model: PaternModel, data: TrainingData, tr: np.ndarray, va: np.
 def train_proprio(model: PaternModel, data: TrainingData, x: np.ndarray, tr: np.ndarray, va: np.ndarray,
                   cfg: TrainConfig, rng: np.random.Generator, log=None) -> dict:
     loss = nn.TripletMarginLoss(margin=cfg.margin, swap=True)
-    xt = torch.from_numpy(x)
-    va_trip = [torch.from_numpy(t) for t in _triplets(data.labels, va, np.random.default_rng(cfg.seed + 2))]
-    gen = torch.Generator().manual_seed(cfg.seed + 5)
+    dev = torch.device(cfg.device)
+    xt = torch.from_numpy(x).to(dev)
+    va_trip = [torch.from_numpy(t).to(dev) for t in _triplets(data.labels, va, np.random.default_rng(cfg.seed + 2))]
+    gen = torch.Generator().manual_seed(cfg.seed + 5)  # on the CPU: the same noise whatever the device
 
     def jitter(x: torch.Tensor) -> torch.Tensor:
         # Another day on the same terrain shifts every feature a little (speed, wear, weather): train for it.
@@ -177,10 +182,10 @@ def train_proprio(model: PaternModel, data: TrainingData, x: np.ndarray, tr: np.
             return x
         per_sample = torch.randn(x.shape[0], 1, generator=gen)
         shift = cfg.feature_noise * per_sample * torch.randn(1, x.shape[1], generator=gen)
-        return x + shift + cfg.feature_noise * torch.randn(x.shape, generator=gen)
+        return x + (shift + cfg.feature_noise * torch.randn(tuple(x.shape), generator=gen)).to(x.device)
 
     def step(b: np.ndarray) -> torch.Tensor:
-        return loss(*(model.f_pro(jitter(xt[torch.from_numpy(c)])) for c in b.T))
+        return loss(*(model.f_pro(jitter(xt[torch.from_numpy(c).to(dev)])) for c in b.T))
 
     def val() -> float:
         return float(loss(*(model.f_pro(xt[t]) for t in va_trip)))
@@ -198,21 +203,23 @@ def _rank_pairs(ranks: np.ndarray, n_pairs: int, rng: np.random.Generator) -> np
 def train_utility_vis(model: PaternModel, phi_tr: np.ndarray, r_tr: np.ndarray, phi_va: np.ndarray,
                       r_va: np.ndarray, cfg: TrainConfig, rng: np.random.Generator, log=None) -> dict:
     """Zucker et al.'s margin ranking: u(better) ≥ u(worse) + margin; equal ranks pulled together."""
-    zt, zv = torch.from_numpy(phi_tr), torch.from_numpy(phi_va)
-    rt, rv = torch.from_numpy(r_tr), torch.from_numpy(r_va)
-    va_pairs = torch.from_numpy(_rank_pairs(r_va, 4 * len(r_va), np.random.default_rng(cfg.seed + 3)))
+    dev = torch.device(cfg.device)
+    zt, zv = torch.from_numpy(phi_tr).to(dev), torch.from_numpy(phi_va).to(dev)
+    rt, rv = torch.from_numpy(r_tr).to(dev), torch.from_numpy(r_va).to(dev)
+    va_pairs = torch.from_numpy(_rank_pairs(r_va, 4 * len(r_va), np.random.default_rng(cfg.seed + 3))).to(dev)
 
     def pair_loss(z, r, pairs) -> torch.Tensor:
-        u = model.u_vis(z)
         i, j = pairs[:, 0], pairs[:, 1]
+        # u of the pairs' rows only: all rows per batch made an epoch cost O(N²) (an hour of logs: 20 minutes).
+        u = model.u_vis(z[pairs.reshape(-1)]).reshape(-1, 2)
         sign = torch.sign(r[j] - r[i]).float()  # +1 where i is preferred (lower rank)
-        diff = u[i] - u[j]
+        diff = u[:, 0] - u[:, 1]
         ranked = torch.relu(cfg.rank_margin - sign * diff)
         equal = diff**2
         return torch.where(sign != 0, ranked, equal).mean()
 
     def step(b: np.ndarray) -> torch.Tensor:
-        return pair_loss(zt, rt, torch.from_numpy(b))
+        return pair_loss(zt, rt, torch.from_numpy(b).to(dev))
 
     def val() -> float:
         return float(pair_loss(zv, rv, va_pairs))
@@ -225,12 +232,16 @@ def train_utility_vis(model: PaternModel, phi_tr: np.ndarray, r_tr: np.ndarray, 
 def train_utility_pro(model: PaternModel, phi_pro: np.ndarray, target: np.ndarray, tr: np.ndarray, va: np.ndarray,
                       cfg: TrainConfig, rng: np.random.Generator, log=None) -> dict:
     """u_pro ← MSE to sg(u_vis) on paired samples: the target is computed once, without gradients."""
-    z, y = torch.from_numpy(phi_pro), torch.from_numpy(target.astype(np.float32))
+    dev = torch.device(cfg.device)
+    z, y = torch.from_numpy(phi_pro).to(dev), torch.from_numpy(target.astype(np.float32)).to(dev)
+    va_t = torch.from_numpy(va).to(dev)
+
     def step(b: np.ndarray) -> torch.Tensor:
-        return ((model.u_pro(z[torch.from_numpy(b)]) - y[torch.from_numpy(b)]) ** 2).mean()
+        bt = torch.from_numpy(b).to(dev)
+        return ((model.u_pro(z[bt]) - y[bt]) ** 2).mean()
 
     def val() -> float:
-        return float(((model.u_pro(z[torch.from_numpy(va)]) - y[torch.from_numpy(va)]) ** 2).mean())
+        return float(((model.u_pro(z[va_t]) - y[va_t]) ** 2).mean())
 
     return _fit(model.u_pro, step, val, lambda e: _batches(tr, cfg.batch_utility, rng), cfg.lr_utility, cfg,
                 "u_pro", log, cfg.utility_epochs)
@@ -254,6 +265,7 @@ def train(data: TrainingData, meta: ModelMeta, cfg: TrainConfig, *, log: Callabl
     else:
         arch, mean, std = base.arch, base.mean, base.std
     model = PaternModel(arch, data.features.shape[1], meta, mean=mean, std=std)
+    model.to(torch.device(cfg.device))
     x = model.normalize(data.features)
     rank = parse(meta.preferences).rank
     ranks = np.array([rank[t] for t in data.labels])
@@ -276,6 +288,7 @@ def train(data: TrainingData, meta: ModelMeta, cfg: TrainConfig, *, log: Callabl
     phi_pro = model.embed_features(data.features)
     history["u_pro"] = train_utility_pro(model, phi_pro, u_target, tr, va, cfg, rng, log)
     metrics = evaluate(model, data, tr, va, ranks, cfg, phi_all, phi_pro, u_target)
+    model.to(torch.device("cpu"))  # saved, exported and evaluated on the CPU
     model.meta = dataclasses.replace(
         meta, metrics=metrics, clusters={"pro": M.clusters(phi_pro[tr], data.labels[tr]),
                                          "vis": M.clusters(phi_all[tr], data.labels[tr])},
