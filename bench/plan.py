@@ -52,6 +52,16 @@ def main() -> None:
     print(f"per-candidate loop baseline: {t_loop:.1f} ms median; speed-up {t_loop / t_plan:.0f}x (same choice)")
     print(f"cost-to-go solve per closed-loop step ({grid.cost.shape[0]} x {grid.cost.shape[1]} cells at "
           f"{grid.res} m): {t_ctg:.1f} ms median")
+    # The evaluation's reference path (the optimal path under the true ranking) on the shadowed world, once per
+    # world and start: a timed test of it failed beside a second test worker, so its target lives here.
+    from workbench.evaluate.reference import reference_path
+    from workbench.sim.simulate import SimConfig
+    from workbench.sim.simulate import plan as plan_sim
+
+    world = plan_sim(SimConfig("env3"), textured=False).world
+    rank = {"concrete": 0, "pebble_pavement": 0, "grass": 1, "marble_rocks": 2, "bush": 2}
+    t_ref = median_ms(lambda: reference_path(world, (0.0, 0.0), (20.0, 0.0), rank), 3)
+    print(f"reference path on env3 (start to goal): {t_ref:.0f} ms median (target <= 1000 ms)")
 
 
 if __name__ == "__main__":

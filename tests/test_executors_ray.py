@@ -112,13 +112,16 @@ def test_two_tasks_run_at_once_each_on_one_thread(cluster, tmp_path):
 
 def test_ctrl_c_cancels_the_remaining_tasks(cluster):
     executor, _ = cluster
-    it = executor.map(nap, [0.0, 120.0, 120.0, 120.0])
+    # Naps far longer than the limit: uncancelled, they would hold both CPUs for 600 s; cancelled, the next map
+    # waits only for fresh workers, which a machine loaded by a second test worker can take a minute or more to
+    # start (a 60 s limit with 120 s naps failed so in CI).
+    it = executor.map(nap, [0.0, 600.0, 600.0, 600.0])
     assert next(it) == (0, 0.0)
     with pytest.raises(KeyboardInterrupt):
         it.throw(KeyboardInterrupt)
     t0 = time.monotonic()
-    assert dict(executor.map(nap, [0.0, 0.0])) == {0: 0.0, 1: 0.0}  # the CPUs are free again at once
-    assert time.monotonic() - t0 < 60
+    assert dict(executor.map(nap, [0.0, 0.0])) == {0: 0.0, 1: 0.0}  # the CPUs are free again
+    assert time.monotonic() - t0 < 300
 
 
 def test_an_unreachable_address_is_a_one_line_error(fleet, tmp_path):

@@ -31,7 +31,7 @@ def test_sigterm_during_simulate_leaves_nothing(tmp_path):
 # Four shards of 3+ s each on two workers: a command that waited for its workers (the queued shards too) would
 # take 6+ s to stop; one that stops them takes well under a second.
 LONG_S = 40.0
-STOPPED_WITHIN_S = 2.5
+STOPPED_WITHIN_S = 5.0  # one that awaited its workers takes 6+ s (above); 2.5 s flaked beside a second worker
 
 
 def _children(pid: int) -> list[int]:

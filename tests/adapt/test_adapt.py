@@ -159,10 +159,11 @@ def test_damaged_known_patches_refused(trained_model, known_datasets, novel_sour
     """adapt retrains on every known patch, so it hashes patches.npy against info.json before it starts."""
     known = tmp_path / "known"
     shutil.copytree(known_datasets[0], known)
-    data = bytearray((known / "patches.npy").read_bytes())
+    patches = known / "shards" / "00000" / "patches.npy"  # the recording's shard
+    data = bytearray(patches.read_bytes())
     data[-1] ^= 0xFF
-    (known / "patches.npy").write_bytes(bytes(data))
+    patches.write_bytes(bytes(data))
     argv = ["adapt", str(trained_model), "--known", str(known), *map(str, known_datasets[1:]), "--novel",
             str(novel_sources["pebble_pavement"]), "--out", str(tmp_path / "plus"), "--quiet"]
-    one_line_error(invoke(*argv), f"{known / 'patches.npy'}: sha256 differs from info.json")
+    one_line_error(invoke(*argv), f"{patches}: sha256 differs from info.json")
     assert not (tmp_path / "plus").exists()

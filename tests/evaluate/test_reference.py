@@ -137,16 +137,6 @@ def test_eight_connectivity_and_config_checks(worlds):
         ReferenceConfig(rank_cost=(1.0, 0.0))
 
 
-def test_fast_on_an_env_world(worlds):
-    world = worlds["env3"]
-    best = float("inf")
-    for _ in range(2):  # the faster of two runs, so a busy machine does not fail it
-        t0 = time.perf_counter()
-        reference_path(world, START, GOAL, RANK)
-        best = min(best, time.perf_counter() - t0)
-    assert best <= 1.0
-
-
 def _jittered(n: int, seed: int = 0) -> list[tuple[float, float]]:
     """Trial starts: the world's start jittered by 0.15 m s.d., as the closed-loop trials are."""
     return [tuple(p) for p in np.add(START, np.random.default_rng(seed).normal(0.0, 0.15, (n, 2)))]
