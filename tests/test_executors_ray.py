@@ -14,8 +14,9 @@ from pathlib import Path
 
 import pytest
 
+from tests import test_executors
 from tests.cli_helpers import one_line_error, run
-from workbench.errors import WorkbenchError
+from tests.test_executors import square
 from workbench.executors import TaskFailed
 
 pytestmark = pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="needs Ray: pip install '.[ray]'")
@@ -30,18 +31,11 @@ def cluster():
 
     # The tasks below are this module's functions, which Ray's workers cannot import (tests/ is no package).
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    ray.cloudpickle.register_pickle_by_value(test_executors)  # `square`, shared with the local executors' tests
     executor = RayExecutor(workers=2)
     address = executor.connect()
     yield executor, address
     executor.close()
-
-
-def square(x: int) -> int:
-    if x == 2:
-        raise WorkbenchError("damaged", f"rec{x}.mcap")
-    if x == 99:
-        raise ValueError("a bug")
-    return x * x
 
 
 def plus(shared: dict, x: int) -> tuple[int, int, int]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import errno
 import os
 import shutil
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -101,8 +102,6 @@ def _link(src: Path, dst: Path) -> None:
         if e.errno not in (errno.EXDEV, errno.EPERM, errno.EMLINK, errno.ENOTSUP):
             raise WorkbenchError(f"cannot link into {dst.parent} ({e.strerror})", src) from None
         if not _copied_warned:
-            import sys
-
             print(f"workbench: note: {src.parent}: cannot hard-link ({e.strerror}); copying its files instead",
                   file=sys.stderr)
             _copied_warned = True

@@ -40,9 +40,9 @@ class ShardTask:
     labels: Labels
 
 
-def ingest_shard(task: ShardTask) -> ShardReport:
+def ingest_shard(task: ShardTask, progress: Callable[[str, float], None] | None = None) -> ShardReport:
     """Write one recording's shard (atomically: a shard folder is there complete or not at all)."""
-    return ingest_recording(task.path, Path(task.out), task.config, task.labels, "0")
+    return ingest_recording(task.path, Path(task.out), task.config, task.labels, "0", progress=progress)
 
 
 def building_path(out: Path) -> Path:
@@ -148,7 +148,7 @@ def _run(executor: Executor, tasks: list[ShardTask], progress, done: int, total:
         def cb(stage: str, f: float, at: int = done + k) -> None:
             progress(stage, (at + f) / total)
         try:
-            result: object = ingest_recording(task.path, Path(task.out), task.config, task.labels, "0", progress=cb)
+            result: object = ingest_shard(task, progress=cb)
         except WorkbenchError as e:
             result = TaskFailed(k, str(e))
         yield k, result
