@@ -6,6 +6,7 @@ from __future__ import annotations
 import fcntl
 import os
 import shutil
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -16,6 +17,9 @@ from workbench.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 
 os.environ.setdefault("RERUN_ANALYTICS", "false")
+# Hashes verified by the tests' loads go to a cache of this run's own, not the user's (~/.cache/workbench).
+os.environ.setdefault("WORKBENCH_HASH_CACHE", os.path.join(tempfile.gettempdir(),
+                                                           f"workbench-tests-{os.getpid()}-hashes.sqlite3"))
 
 # The slow tier, left out by the edit loop's `pytest -m "not slow"` (CI runs every test): tests that need a trained
 # model, adaptation or closed-loop evaluation (by the fixtures they use), and the modules that simulate, render or

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from workbench.datasets import describe, format_describe, load, merge
-from workbench.datasets.shards import index_shards
+from workbench.datasets.shards import index_shards, shard_name
 from workbench.errors import WorkbenchError
 
 from .conftest import make_content, write
@@ -108,3 +108,40 @@ def test_merging_a_version_2_dataset_links_its_shards_again(sharded, tmp_path):
     assert len(again) == 52 and len(again.info.sources) == 6
     assert (tmp_path / "again" / "shards" / "00002" / "patches.npy").stat().st_ino == (a / "patches.npy").stat().st_ino
     np.testing.assert_array_equal(np.asarray(again.patches[32:]), np.asarray(load(a).patches))
+
+
+def _expected_ids(contents) -> list[str]:
+    """The rule, written out: "s:k" from the i-th dataset's source s becomes "s+offset:k"; other ids stay."""
+    out, offset = [], 0
+    for c in contents:
+        for sample_id, s in zip(c.rows["id"], c.rows["source"]):
+            prefix = f"{s}:"
+            out.append(f"{s + offset}:{sample_id[len(prefix):]}" if sample_id.startswith(prefix) else sample_id)
+        offset += len(c.sources)
+    return out
+
+
+def test_ids_and_sources_are_renumbered_across_shards(tmp_path):
+    contents = [make_content(seed=k, n=12, n_sources=2) for k in range(4)]
+    contents[2].rows["id"][3] = "walk-7"  # not "source:k": kept as it is
+    contents[3].rows["id"][0] = "0:x:y"  # a colon in the rest: only the source part changes
+    names = [shard_name(k) for k in range(len(contents))]
+    for name, c in zip(names, contents):
+        write(tmp_path / "ds" / name, c)
+    index_shards(tmp_path / "ds", names)
+    ds = load(tmp_path / "ds")
+    assert ds.samples["id"].tolist() == _expected_ids(contents)
+    assert ds.samples["source"].tolist() == [s + 2 * k for k, c in enumerate(contents) for s in c.rows["source"]]
+    assert ds.samples["id"].tolist()[len(contents[0].rows["id"]) * 3] == "6:x:y"
+    np.testing.assert_array_equal(ds.features, np.concatenate([c.rows["features"] for c in contents]))
+
+
+def test_an_id_in_two_shards_is_named_with_both(tmp_path):
+    a, b = make_content(seed=1, n=8), make_content(seed=2, n=8)
+    a.rows["id"][2] = b.rows["id"][5] = "walk-7"
+    for name, c in ((shard_name(0), a), (shard_name(1), b)):
+        write(tmp_path / "ds" / name, c)
+    index_shards(tmp_path / "ds", [shard_name(0), shard_name(1)])
+    with pytest.raises(WorkbenchError, match="sample id 'walk-7' appears more than once") as e:
+        load(tmp_path / "ds")
+    assert "shards/00000" in str(e.value) and "shards/00001" in str(e.value)

@@ -1,14 +1,14 @@
 """Each dataset file's size and sha256, recorded in info.json when it is written and checked when it is loaded.
 
 Every load checks every file's size, and the sha256 of `samples.parquet` and `views.npy` (small beside the
-patches); the sha256 of `patches.npy` (memory-mapped, GBs in real use) only when asked: `load(..., verify=True)`,
-or within `full_verification()`, which `train` and `adapt` use and where each file is hashed at most once.
+patches; a hash an earlier load verified for the unchanged file is taken from hash_cache.py, checked "sha256-cached");
+the sha256 of `patches.npy` (GBs in real use) only when asked: `load(..., verify=True)`, or within
+`full_verification()`, which `train` and `adapt` use and where each file is hashed at most once (never from the cache).
 """
 
 from __future__ import annotations
 
 import contextvars
-import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -16,9 +16,11 @@ from typing import Any
 
 from ..errors import WorkbenchError
 from ..hashing import sha256
+from . import hash_cache
 
 ALGORITHM = "sha256"
 ALWAYS_HASHED = ("samples", "views")  # roles whose hash every load checks; the others' sizes only
+CACHED = "sha256-cached"  # how `checked` marks a hash an earlier load verified for the file's unchanged state
 
 # None: no full verification asked for; a dict: on, with the files already hashed in this context (file key ->
 # the hash they matched), so that a command loading a dataset twice hashes its patches once.
@@ -59,12 +61,16 @@ def check_files(directory: Path, files: dict[str, str], checksums: dict[str, dic
         if not (full or role in ALWAYS_HASHED):
             checked[str(path)] = "size"
             continue
-        key = (os.path.realpath(path), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+        key = hash_cache.key_of(path, st)
+        if not full and hash_cache.lookup(key) == want[ALGORITHM]:
+            checked[str(path)] = CACHED
+            continue
         if seen is None or seen.get(key) != want[ALGORITHM]:
             if _hash(path) != want[ALGORITHM]:
                 raise WorkbenchError(f"{ALGORITHM} differs from info.json (the file was changed or damaged)", path)
             if seen is not None:
                 seen[key] = want[ALGORITHM]
+            hash_cache.remember(key, want[ALGORITHM])
         checked[str(path)] = ALGORITHM
     return checked
 

@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from .checksums import CACHED
 from .info import SourceInfo
 from .reader import Dataset
 from .stats import NULL_KEY, counts_to_json, per_terrain_counts
@@ -82,12 +83,16 @@ def _shards(shards: list[dict[str, Any]] | None) -> str:
 def _checked(checked: dict[str, str]) -> str:
     if not checked:
         return "none recorded (an older dataset): files checked against info.json's shapes only"
-    hashed = list(dict.fromkeys(Path(f).name for f, how in checked.items() if how == "sha256"))
-    sized = list(dict.fromkeys(Path(f).name for f, how in checked.items() if how != "sha256"))
+    hashed = list(dict.fromkeys(Path(f).name for f, how in checked.items() if how != "size"))
+    sized = list(dict.fromkeys(Path(f).name for f, how in checked.items() if how == "size"))
+    cached = sum(how == CACHED for how in checked.values())
+    # A hash taken from the cache is what an earlier load computed for the file in its current, unchanged state.
+    earlier = (f"; {cached} of {sum(how != 'size' for how in checked.values())} hashes as verified by an earlier "
+               "load of the unchanged files (--verify hashes again)") if cached else ""
     if not sized:
-        return "sha256 and size of every file match info.json"
+        return f"sha256 and size of every file match info.json{earlier}"
     return (f"sha256 of {', '.join(hashed)} and size of {', '.join(sized)} match info.json "
-            f"(--verify hashes {', '.join(sized)} too)")
+            f"(--verify hashes {', '.join(sized)} too){earlier}")
 
 
 def _total_duration(sources: list[SourceInfo]) -> float | None:

@@ -17,13 +17,18 @@ class PatchStore:
     A part is a `patches.npy` file (`(path, n_rows)`) or an in-memory uint8 array of the same row shape. A store
     pickles as its file paths (for DataLoader workers and Ray tasks): each process opens the files itself."""
 
-    def __init__(self, parts: list[Path | np.ndarray], row_shape: tuple[int, ...], rows: np.ndarray | None = None):
+    def __init__(self, parts: list[Path | np.ndarray], row_shape: tuple[int, ...], rows: np.ndarray | None = None,
+                 headers: list[tuple[int, int]] | None = None):
+        """`headers`: (header bytes, rows) of each part as another store read them, so as not to read them again."""
         self.row_shape = tuple(int(d) for d in row_shape)  # (V, S, S, 3)
         self._parts: list[Path | np.ndarray] = list(parts)
         self._offsets: list[int] = []  # header bytes of each file part (0 for arrays)
         counts = []
-        for p in self._parts:
-            if isinstance(p, np.ndarray):
+        for i, p in enumerate(self._parts):
+            if headers is not None:
+                self._offsets.append(headers[i][0])
+                counts.append(headers[i][1])
+            elif isinstance(p, np.ndarray):
                 if p.dtype != np.uint8 or p.shape[1:] != self.row_shape:
                     raise ValueError(f"an in-memory part must be uint8 [n, {', '.join(map(str, self.row_shape))}]")
                 counts.append(len(p))
@@ -196,18 +201,27 @@ def concat_patches(parts: list[Patches]) -> Patches:
         return np.concatenate(parts)
     row_shape = parts[0].shape[1:]
     flat: list[Path | np.ndarray] = []
+    headers: list[tuple[int, int]] = []
     rows: list[np.ndarray] = []
     total = 0  # rows of the parts in `flat` so far
     for p in parts:
         if isinstance(p, PatchStore):
             rows.append(total + p._global(np.arange(len(p))))
             flat += p._parts
+            headers += zip(p._offsets, np.diff(p._starts).tolist())
             total += int(p._starts[-1])
         else:
-            flat.append(np.asarray(p))
-            rows.append(total + np.arange(len(p)))
-            total += len(p)
-    return PatchStore(flat, row_shape, np.concatenate(rows) if rows else np.zeros(0, np.int64))
+            a = np.asarray(p)
+            flat.append(a)
+            headers.append((0, len(a)))
+            rows.append(total + np.arange(len(a)))
+            total += len(a)
+    for part in flat:
+        if isinstance(part, np.ndarray) and (part.dtype != np.uint8 or part.shape[1:] != tuple(row_shape)):
+            raise ValueError(f"an in-memory part must be uint8 [n, {', '.join(map(str, row_shape))}]")
+    whole = all(isinstance(p, np.ndarray) or p._rows is None for p in parts)  # every row, in file order
+    return PatchStore(flat, row_shape, None if whole else np.concatenate(rows) if rows else np.zeros(0, np.int64),
+                      headers)
 
 
 def take_rows(patches: Patches, idx: np.ndarray) -> Patches:

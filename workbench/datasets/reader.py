@@ -12,12 +12,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from ..errors import WorkbenchError
 from ..hashing import sha256_bytes
+from . import hash_cache
 from .checksums import check_files
-from .info import CHANNELS, INFO_FILE, DatasetInfo, check_compatible, combine, read_info
+from .feature_store import FeatureFile, FeatureStore, in_threads, stamp_of
+from .info import CHANNELS, INFO_FILE, DatasetInfo, ShardRef, check_compatible, combine, read_info
 from .patch_store import PatchStore, concat_patches
 
 if TYPE_CHECKING:
@@ -48,12 +51,20 @@ class Dataset:
     paths: list[Path]  # the dataset directories loaded, in order
     info: DatasetInfo  # their info.json (combined where several were loaded)
     samples: pd.DataFrame  # one row per sample: the sample columns, without features
-    features: np.ndarray  # float32 [N, F] proprioceptive features
+    # float32 [N, F] proprioceptive features (`features`), or where they are still in the files (decoded on first use)
+    _features: np.ndarray | FeatureStore
     patches: PatchStore | np.ndarray  # uint8 [N, V, S, S, 3] RGB patches, read from the files on demand
     views: np.ndarray  # bool [N, V]: which views of each sample hold a real patch
-    # file path -> "sha256" (its size and hash matched info.json on load) or "size" (its size only); empty for a
-    # dataset whose info.json records no checksums
+    # file path -> "sha256" (its size and hash matched info.json on load), "sha256-cached" (as an earlier load
+    # found for the unchanged file, see hash_cache.py) or "size" (its size only); empty where info.json records none
     checked: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def features(self) -> np.ndarray:
+        """float32 [N, F] proprioceptive features (decoded from the files the first time they are asked for)."""
+        if isinstance(self._features, FeatureStore):
+            self._features = self._features.read()
+        return self._features
 
     @property
     def path(self) -> Path | None:
@@ -67,12 +78,14 @@ class Dataset:
     @property
     def labels(self) -> np.ndarray:
         """Terrain label per sample, object array with None for unlabeled samples."""
-        return np.array([t if isinstance(t, str) else None for t in self.samples["terrain"]], dtype=object)
+        labels = self.samples["terrain"].to_numpy(dtype=object, copy=True)
+        labels[pd.isna(labels)] = None  # a frame made by hand may hold NaN where the loader puts None
+        return labels
 
     @property
     def terrains(self) -> list[str]:
         """The labeled terrain names present, sorted."""
-        return sorted({t for t in self.samples["terrain"] if isinstance(t, str)})
+        return sorted(t for t in pd.unique(self.samples["terrain"].to_numpy(object)) if isinstance(t, str))
 
     def __len__(self) -> int:
         return len(self.samples)
@@ -91,158 +104,209 @@ class Dataset:
                 f"n_features={len(self.info.features.names)}, terrains={self.terrains})")
 
 
+@dataclass
+class _Part:
+    """One folder of files as read (a version-1 dataset or a shard): rows still in Arrow, features not decoded."""
+
+    path: Path
+    info: DatasetInfo
+    table: pa.Table  # the SAMPLE_COLUMNS
+    features: FeatureStore
+    patches: PatchStore
+    views: np.ndarray
+    checked: dict[str, str]
+
+
 def load(path: str | os.PathLike | Iterable[str | os.PathLike], verify: bool | None = None) -> Dataset:
     """Load a dataset directory, or several concatenated in order (sources and their indices offset).
 
     Every file's size and the sha256 of samples.parquet and views.npy are checked against info.json; `verify=True`
-    hashes patches.npy too (one pass over it; None: as the ambient `full_verification()` says)."""
-    if isinstance(path, (str, os.PathLike)):
-        return _load_one(Path(path), verify)
-    paths = [Path(p) for p in path]
+    hashes patches.npy too (one pass over it; None: as the ambient `full_verification()` says). Shards are read
+    in threads; features are decoded when first asked for."""
+    paths = [Path(path)] if isinstance(path, (str, os.PathLike)) else [Path(p) for p in path]
     if not paths:
         raise WorkbenchError("no dataset given")
-    if len(paths) == 1:
-        return _load_one(paths[0], verify)
-    return concatenate([_load_one(p, verify) for p in paths])
+    infos = [read_info(p) for p in paths]
+    for p, info in zip(paths[1:], infos[1:]):
+        check_compatible(infos[0], paths[0], info, p)
+    # (dataset index, folder, (shard index, its entry) or None for a version-1 dataset's own folder)
+    jobs: list[tuple[int, Path, tuple[int, ShardRef] | None]] = []
+    for d, (p, info) in enumerate(zip(paths, infos)):
+        jobs += [(d, p, None)] if info.shards is None else [(d, p / r.path, (k, r)) for k, r in enumerate(info.shards)]
+    parts = in_threads(lambda job: _read_job(job, infos, verify), jobs)
+    for d, (p, info) in enumerate(zip(paths, infos)):
+        if info.shards is not None:
+            _check_shards(p, info, [part for job, part in zip(jobs, parts) if job[0] == d])
+    info = infos[0] if len(paths) == 1 else combine(infos)
+    if not parts:
+        return _empty(paths, info)
+    return _assemble(paths, info, parts)
 
 
 def concatenate(parts: list[Dataset]) -> Dataset:
-    """One in-memory dataset of compatible `parts`, in order."""
-    check_all(parts)
-    samples, features = concat_rows(parts)
-    return Dataset(
-        paths=[p for d in parts for p in d.paths],
-        info=combine([d.info for d in parts]),
-        samples=samples,
-        features=features,
-        patches=concat_patches([d.patches for d in parts]),
-        views=np.concatenate([d.views for d in parts]),
-        checked={k: v for d in parts for k, v in d.checked.items()},
-    )
-
-
-def check_all(parts: list[Dataset]) -> None:
+    """One in-memory dataset of compatible loaded `parts`, in order."""
     for d in parts[1:]:
         check_compatible(parts[0].info, _name(parts[0]), d.info, _name(d))
-
-
-def concat_rows(parts: list[Dataset]) -> tuple[pd.DataFrame, np.ndarray]:
-    """Samples and features of `parts` end to end, `source` offset by the sources before, ids renumbered to match."""
     frames, offset = [], 0
     for d in parts:
         f = d.samples.copy()
         if offset:
-            f["id"] = pd.Series([_renumber(i, s, offset) for i, s in zip(f["id"], f["source"])], dtype=object)
+            source = f["source"].to_numpy()
+            ids = _renumbered(pa.array(f["id"].to_numpy(object), pa.string()), source, source + offset)
+            f["id"] = pd.Series(ids.to_numpy(zero_copy_only=False), dtype=object)
             f["source"] = (f["source"] + offset).astype(np.int32)
         frames.append(f)
         offset += len(d.info.sources)
     samples = pd.concat(frames, ignore_index=True)
-    dup = samples["id"].duplicated(keep=False).to_numpy()
-    if dup.any():
-        sample_id = samples["id"][dup].iloc[0]
-        where = sorted({_name(d) for d, f in zip(parts, frames) if (f["id"] == sample_id).any()}, key=str)
-        raise WorkbenchError(f"sample id {sample_id!r} appears more than once (in {', '.join(map(str, where))})")
-    samples["id"] = samples["id"].astype(object)
-    samples["terrain"] = samples["terrain"].astype(object)
-    return samples, np.concatenate([d.features for d in parts])
+    for name in ("id", "terrain"):
+        samples[name] = samples[name].astype(object)
+    _check_unique(samples["id"], [(_name(d), len(d)) for d in parts])
+    stores = [d._features for d in parts]
+    features = (FeatureStore.concat(stores) if all(isinstance(f, FeatureStore) for f in stores)  # type: ignore[arg-type]
+                else np.concatenate([d.features for d in parts]))
+    return Dataset(paths=[p for d in parts for p in d.paths], info=combine([d.info for d in parts]), samples=samples,
+                   _features=features, patches=concat_patches([d.patches for d in parts]),
+                   views=np.concatenate([d.views for d in parts]),
+                   checked={k: v for d in parts for k, v in d.checked.items()})
 
 
-def _renumber(sample_id: str, source: int, offset: int) -> str:
-    # Ids are "source:k"; one that does not follow the pattern is kept as it is (and still checked for clashes).
-    prefix = f"{source}:"
-    return f"{source + offset}:{sample_id[len(prefix):]}" if sample_id.startswith(prefix) else sample_id
+def _assemble(paths: list[Path], info: DatasetInfo, parts: list[_Part]) -> Dataset:
+    offsets = np.cumsum([0] + [len(p.info.sources) for p in parts])
+    table = pa.concat_tables([p.table for p in parts]) if len(parts) > 1 else parts[0].table
+    if len(parts) > 1:  # sources (and the ids naming them) offset by the sources of the parts before
+        source = table.column("source").to_numpy()
+        shifted = source + np.repeat(offsets[:-1], [len(p.table) for p in parts]).astype(np.int32)
+        ids = _renumbered(table.column("id").combine_chunks(), source, shifted)
+        i, j = table.schema.get_field_index("id"), table.schema.get_field_index("source")
+        table = table.set_column(i, table.schema.field(i), ids)
+        table = table.set_column(j, table.schema.field(j), pa.array(shifted, pa.int32()))
+    samples = _frame(table)
+    _check_unique(samples["id"], [(p.path, len(p.table)) for p in parts])
+    return Dataset(paths=paths, info=info, samples=samples, _features=FeatureStore.concat([p.features for p in parts]),
+                   patches=concat_patches([p.patches for p in parts]), views=np.concatenate([p.views for p in parts]),
+                   checked={k: v for p in parts for k, v in p.checked.items()})
+
+
+def _renumbered(ids: pa.Array, source: np.ndarray, new_source: np.ndarray) -> pa.Array:
+    """Ids "s:k" of rows from source s (`source`) as "t:k" (`new_source`, per row); an id that does not follow
+    the pattern is kept as it is (and still checked for clashes)."""
+    parts = pc.extract_regex(ids, r"(?s)^(?P<s>[0-9]+):(?P<k>.*)$")
+    own = pc.fill_null(pc.equal(pc.struct_field(parts, "s"), pc.cast(pa.array(source), pa.string())), False)
+    new = pc.binary_join_element_wise(pc.cast(pa.array(new_source), pa.string()), pc.struct_field(parts, "k"), ":")
+    return pc.if_else(own, new, ids)
+
+
+def _check_unique(ids: pd.Series, spans: list[tuple[object, int]]) -> None:
+    dup = ids.duplicated(keep=False).to_numpy()
+    if not dup.any():
+        return
+    first = int(np.flatnonzero(dup)[0])
+    sample_id = ids.iloc[first]
+    hits = np.flatnonzero((ids == sample_id).to_numpy())
+    ends = np.cumsum([n for _, n in spans])
+    where = sorted({str(spans[int(np.searchsorted(ends, h, side="right"))][0]) for h in hits})
+    raise WorkbenchError(f"sample id {sample_id!r} appears more than once (in {', '.join(where)})")
 
 
 def _name(d: Dataset) -> object:
     return d.path if d.path is not None else ", ".join(str(p) for p in d.paths)
 
 
-def _load_one(path: Path, verify: bool | None = None) -> Dataset:
-    info = read_info(path)
-    if info.shards is None:
-        return _load_folder(path, info, verify)
-    parts = []
-    for i, ref in enumerate(info.shards):
-        folder = path / ref.path
-        try:
-            raw = (folder / INFO_FILE).read_bytes()
-        except FileNotFoundError:
-            raise WorkbenchError(f"shard {i} is missing (the dataset is incomplete)", folder) from None
-        except OSError as e:
-            raise WorkbenchError(f"cannot read ({e.strerror})", folder / INFO_FILE) from None
-        if sha256_bytes(raw) != ref.info_sha256:
-            raise WorkbenchError("sha256 differs from the dataset's info.json (the shard was changed or replaced)",
-                                 folder / INFO_FILE)
-        shard = _load_folder(folder, DatasetInfo.from_json(raw.decode("utf-8", "replace"), folder / INFO_FILE),
-                             verify)
-        if len(shard) != ref.n_samples or len(shard.info.sources) != ref.n_sources:
-            raise WorkbenchError(f"holds {len(shard)} samples of {len(shard.info.sources)} recordings, the dataset's "
-                                 f"info.json says {ref.n_samples} of {ref.n_sources}", folder)
-        parts.append(shard)
-    if not parts:
-        return _empty(path, info)
-    whole = concatenate(parts)
-    if len(whole) != info.n_samples or len(whole.info.sources) != len(info.sources):
-        raise WorkbenchError(f"its shards hold {len(whole)} samples of {len(whole.info.sources)} recordings, "
-                             f"info.json says {info.n_samples} of {len(info.sources)}", path / INFO_FILE)
-    return Dataset(paths=[path], info=info, samples=whole.samples, features=whole.features, patches=whole.patches,
-                   views=whole.views, checked=whole.checked)
+def _read_job(job: tuple[int, Path, tuple[int, ShardRef] | None], infos: list[DatasetInfo],
+              verify: bool | None) -> _Part:
+    d, folder, shard = job
+    if shard is None:
+        return _read_folder(folder, infos[d], verify)
+    k, ref = shard
+    try:
+        raw = (folder / INFO_FILE).read_bytes()
+    except FileNotFoundError:
+        raise WorkbenchError(f"shard {k} is missing (the dataset is incomplete)", folder) from None
+    except OSError as e:
+        raise WorkbenchError(f"cannot read ({e.strerror})", folder / INFO_FILE) from None
+    if sha256_bytes(raw) != ref.info_sha256:
+        raise WorkbenchError("sha256 differs from the dataset's info.json (the shard was changed or replaced)",
+                             folder / INFO_FILE)
+    part = _read_folder(folder, DatasetInfo.from_json(raw.decode("utf-8", "replace"), folder / INFO_FILE), verify)
+    if part.info.n_samples != ref.n_samples or len(part.info.sources) != ref.n_sources:
+        raise WorkbenchError(f"holds {part.info.n_samples} samples of {len(part.info.sources)} recordings, the "
+                             f"dataset's info.json says {ref.n_samples} of {ref.n_sources}", folder)
+    return part
 
 
-def _empty(path: Path, info: DatasetInfo) -> Dataset:
+def _check_shards(path: Path, info: DatasetInfo, parts: list[_Part]) -> None:
+    for part in parts[1:]:
+        check_compatible(parts[0].info, parts[0].path, part.info, part.path)
+    n, sources = sum(p.info.n_samples for p in parts), sum(len(p.info.sources) for p in parts)
+    if n != info.n_samples or sources != len(info.sources):
+        raise WorkbenchError(f"its shards hold {n} samples of {sources} recordings, info.json says "
+                             f"{info.n_samples} of {len(info.sources)}", path / INFO_FILE)
+
+
+def _empty(paths: list[Path], info: DatasetInfo) -> Dataset:
     s = info.patch.size_px
     samples = pd.DataFrame({name: pd.Series([], dtype=object if pa.types.is_string(t) else t.to_pandas_dtype())
                             for name, t in SAMPLE_COLUMNS.items()})
-    return Dataset(paths=[path], info=info, samples=samples,
-                   features=np.zeros((0, len(info.features.names)), np.float32),
+    return Dataset(paths=paths, info=info, samples=samples,
+                   _features=np.zeros((0, len(info.features.names)), np.float32),
                    patches=np.zeros((0, info.n_views, s, s, CHANNELS), np.uint8),
                    views=np.zeros((0, info.n_views), bool))
 
 
-def _load_folder(path: Path, info: DatasetInfo, verify: bool | None) -> Dataset:
+def _read_folder(path: Path, info: DatasetInfo, verify: bool | None) -> _Part:
     """A dataset whose files are in its own folder: version 1, and every shard of version 2."""
     checked = check_files(path, info.files, info.checksums, verify)  # first, so that damage is named as such
     n, v, s = info.n_samples, info.n_views, info.patch.size_px
-    samples, features = _read_samples(path / info.files["samples"], info)
-    _read_npy(path / info.files["patches"], np.uint8, (n, v, s, s, CHANNELS), mmap=True)  # checks header and size
-    patches = PatchStore([path / info.files["patches"]], (v, s, s, CHANNELS))
+    samples_path = path / info.files["samples"]
+    table, stamp = _read_samples(samples_path, info)
+    patches_path = path / info.files["patches"]
+    header = _read_npy(patches_path, np.uint8, (n, v, s, s, CHANNELS), mmap=True)  # checks header and size
+    known = [(int(header.offset), n)] if isinstance(header, np.memmap) else None  # not to read the header again
+    patches = PatchStore([patches_path], (v, s, s, CHANNELS), headers=known)
     views = _read_npy(path / info.files["views"], np.bool_, (n, v), mmap=False)
-    return Dataset(paths=[path], info=info, samples=samples, features=features, patches=patches, views=views,
-                   checked=checked)
+    features = FeatureStore([FeatureFile(samples_path, n, stamp)], len(info.features.names))
+    return _Part(path, info, table, features, patches, views, checked)
 
 
-def _read_samples(path: Path, info: DatasetInfo) -> tuple[pd.DataFrame, np.ndarray]:
+def _read_samples(path: Path, info: DatasetInfo) -> tuple[pa.Table, hash_cache.Key]:
+    """The sample columns but `features` (whose schema is checked here, its values when first read)."""
     if not path.is_file():
         raise WorkbenchError("missing (the dataset is incomplete)", path)
     try:
-        table = pq.read_table(path)
+        stamp = stamp_of(path)
+        with pq.ParquetFile(path) as pf:
+            schema, n_rows = pf.schema_arrow, pf.metadata.num_rows
+            want = sample_schema(len(info.features.names))
+            for f in want:
+                if f.name not in schema.names:
+                    raise WorkbenchError(f"column {f.name!r} is missing", path)
+                got = schema.field(f.name).type
+                if got != f.type:
+                    raise WorkbenchError(f"column {f.name!r} is {got}, expected {f.type}", path)
+            table = pf.read(columns=list(SAMPLE_COLUMNS), use_threads=False)
     except (pa.ArrowException, OSError) as e:
         raise WorkbenchError(f"not a readable parquet file ({_one_line(e)})", path) from None
-    n_features = len(info.features.names)
-    want = sample_schema(n_features)
-    for f in want:
-        if f.name not in table.column_names:
-            raise WorkbenchError(f"column {f.name!r} is missing", path)
-        got = table.schema.field(f.name).type
-        if got != f.type:
-            raise WorkbenchError(f"column {f.name!r} is {got}, expected {f.type}", path)
-        if f.name not in NULLABLE and table.column(f.name).null_count:
-            raise WorkbenchError(f"column {f.name!r} has nulls", path)
-    if table.num_rows != info.n_samples:
-        raise WorkbenchError(f"holds {table.num_rows} rows, info.json says {info.n_samples} samples", path)
+    for name in SAMPLE_COLUMNS:
+        if name not in NULLABLE and table.column(name).null_count:
+            raise WorkbenchError(f"column {name!r} has nulls", path)
+    if n_rows != info.n_samples:
+        raise WorkbenchError(f"holds {n_rows} rows, info.json says {info.n_samples} samples", path)
     source = table.column("source").to_numpy()
     if len(source) and (source.min() < 0 or source.max() >= len(info.sources)):
         raise WorkbenchError(f"source index out of range (info.json lists {len(info.sources)} sources)", path)
+    return table, stamp
+
+
+def _frame(table: pa.Table) -> pd.DataFrame:
     columns = {}
-    for name in SAMPLE_COLUMNS:
-        if pa.types.is_string(SAMPLE_COLUMNS[name]):
+    for name, kind in SAMPLE_COLUMNS.items():
+        col = table.column(name)
+        if pa.types.is_string(kind):
             # Plain objects with None: pandas' own string dtype would turn unlabeled into NaN.
-            columns[name] = pd.Series(table.column(name).to_pylist(), dtype=object)
+            columns[name] = pd.Series(col.to_numpy(zero_copy_only=False), dtype=object)
         else:
-            columns[name] = pd.Series(table.column(name).to_numpy(), dtype=SAMPLE_COLUMNS[name].to_pandas_dtype())
-    flat = table.column("features").combine_chunks().flatten().to_numpy(zero_copy_only=False)
-    features = np.array(flat, dtype=np.float32).reshape(table.num_rows, n_features)
-    return pd.DataFrame(columns), features
+            columns[name] = pd.Series(col.to_numpy(), dtype=kind.to_pandas_dtype())
+    return pd.DataFrame(columns)
 
 
 def _read_npy(path: Path, dtype: type, shape: tuple[int, ...], mmap: bool) -> np.ndarray:

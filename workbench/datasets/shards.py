@@ -15,7 +15,7 @@ from ..files import check_out, install, partial_path, remove
 from ..hashing import sha256_bytes
 from .checksums import record_files
 from .info import FORMAT_VERSION, INFO_FILE, SHARDS_DIR, DatasetInfo, ShardRef, check_compatible, combine, read_info
-from .reader import _load_one
+from .reader import load
 from .writer import replaceable
 
 
@@ -58,7 +58,7 @@ def merge(inputs: Sequence[str | os.PathLike], out: str | os.PathLike, force: bo
         raise WorkbenchError("merge needs at least one dataset")
     out = Path(out)
     check_out(out, force, replaceable=replaceable, what="dataset")
-    parts = [_load_one(Path(p), verify=True) for p in inputs]
+    parts = [load(Path(p), verify=True) for p in inputs]
     for d, p in zip(parts[1:], inputs[1:]):
         check_compatible(parts[0].info, inputs[0], d.info, p)
     tmp = partial_path(out)
