@@ -29,6 +29,12 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--quick", action="store_true",
                    help="reduced run for CI: 1 trial, shorter routes (each still meeting every terrain of its world), "
                         "shorter labeled walks; training and adaptation as in the full run")
+    e.add_argument("--trail", action="store_true",
+                   help="the paper's long trail deployment (Q3): PATERN⁺, PATERN⁻ and Geometric-Only each walk a "
+                        "procedural trail closed loop; interventions, alignment, distance, wall time")
+    e.add_argument("--length-km", type=float, metavar="L",
+                   help="--trail: the trail's length (default 4.8 km, the paper's 3 miles; --quick: 0.3, at most 0.5)")
+    e.add_argument("--trail-seed", type=int, default=0, help="--trail: which trail (default 0)")
     e.add_argument("--work", default="out/evaluate-work",
                    help="folder for the recordings, datasets and models evaluation builds (reused when unchanged)")
     e.add_argument("--json", help="write the summary, every trial and the provenance as JSON")
@@ -75,6 +81,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from ..evaluate.run import EvaluateConfig, cells, evaluate, quick
     from ..evaluate.tables import format_tables, summary, to_csv
 
+    if args.trail:
+        return _cmd_trail(args)
+    if args.length_km is not None or args.trail_seed != 0:
+        raise WorkbenchError("--length-km and --trail-seed are for --trail")
     envs = _envs(args)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     bad = [m for m in methods if m not in METHODS]
@@ -158,4 +168,56 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     for opt in ("json", "csv", "rrd"):
         if getattr(args, opt):
             print(f"wrote {getattr(args, opt)}")
+    return 0
+
+
+def _cmd_trail(args: argparse.Namespace) -> int:
+    """`evaluate --trail`: every trail method on the same trail, a table, and the JSON."""
+    from ..evaluate.trail_run import TRAIL_METHODS, TrailEvalConfig, evaluate_trail, format_trail, quick
+    from ..sim.trail import TrailConfig
+
+    for opt in ("paper_tables", "ablations", "env", "lighting", "csv", "trials", "adapt_world_seed"):
+        if getattr(args, opt) not in (None, False):
+            raise WorkbenchError(f"--{opt.replace('_', '-')} is not for --trail")
+    if args.world_seed != 0:
+        raise WorkbenchError("--world-seed is not for --trail; --trail-seed picks the trail")
+    methods = list(TRAIL_METHODS) if args.methods == ",".join(METHODS) else \
+        [m.strip() for m in args.methods.split(",") if m.strip()]
+    bad = [m for m in methods if m not in TRAIL_METHODS]
+    if bad or not methods:
+        raise WorkbenchError(f"--trail runs {', '.join(TRAIL_METHODS)}; not {', '.join(bad) or '(none given)'}")
+    if args.length_km is not None and not 0.01 <= args.length_km <= 100:
+        raise WorkbenchError(f"--length-km must be 0.01-100, not {args.length_km:g}")
+    if args.trail_seed < 0 or args.seed < 0:
+        raise WorkbenchError("--trail-seed and --seed must be non-negative")
+    for opt, suffix in (("json", ".json"), ("rrd", ".rrd")):
+        path = getattr(args, opt)
+        if path:
+            check_out(Path(path), args.force, file=True)
+            if not path.endswith(suffix):
+                raise WorkbenchError(f"--{opt} needs a file name ending in {suffix}", path)
+    if args.rrd:
+        raise WorkbenchError("--rrd is not available with --trail yet")
+    for p in [args.model, *args.known]:
+        if not Path(p).exists():
+            raise WorkbenchError("no such model or dataset", p)
+    if Path(args.work).exists() and not Path(args.work).is_dir():
+        raise WorkbenchError("--work must be a folder (or absent), not a file", args.work)
+    if args.executor != "local" or args.jobs < 1:
+        raise WorkbenchError("--trail runs on --executor local, --jobs 1 or more (a method per process)")
+    km = 4.8 if args.length_km is None else args.length_km
+    cfg = TrailEvalConfig(trail=TrailConfig(length_m=km * 1000.0, seed=args.trail_seed), seed=args.seed,
+                          cost_backend=args.cost_backend)
+    if args.quick:
+        cfg = quick(cfg, args.length_km)
+    cfg.validate()
+    log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
+    result = evaluate_trail(methods, args.model, args.known, Path(args.work), cfg, jobs=args.jobs, log=log)
+    result["quick"] = bool(args.quick)
+    print(format_trail(result, quick=args.quick), end="")
+    if log is not None:
+        log(f"the trail in {result['provenance']['wall_s']:.0f} s (recordings and models in {args.work})")
+    if args.json:
+        write_text(args.json, json.dumps(result, indent=1, default=str, allow_nan=False) + "\n")
+        print(f"wrote {args.json}")
     return 0

@@ -181,7 +181,7 @@ def _assemble(paths: list[Path], info: DatasetInfo, parts: list[_Part]) -> Datas
         table = table.set_column(i, table.schema.field(i), ids)
         table = table.set_column(j, table.schema.field(j), pa.array(shifted, pa.int32()))
     samples = _frame(table)
-    _check_unique(samples["id"], [(p.path, len(p.table)) for p in parts])
+    _check_unique(samples["id"], [(p.path, len(p.table)) for p in parts], table.column("id"))
     return Dataset(paths=paths, info=info, samples=samples, _features=FeatureStore.concat([p.features for p in parts]),
                    patches=concat_patches([p.patches for p in parts]), views=np.concatenate([p.views for p in parts]),
                    checked={k: v for p in parts for k, v in p.checked.items()})
@@ -190,13 +190,21 @@ def _assemble(paths: list[Path], info: DatasetInfo, parts: list[_Part]) -> Datas
 def _renumbered(ids: pa.Array, source: np.ndarray, new_source: np.ndarray) -> pa.Array:
     """Ids "s:k" of rows from source s (`source`) as "t:k" (`new_source`, per row); an id that does not follow
     the pattern is kept as it is (and still checked for clashes)."""
-    parts = pc.extract_regex(ids, r"(?s)^(?P<s>[0-9]+):(?P<k>.*)$")
-    own = pc.fill_null(pc.equal(pc.struct_field(parts, "s"), pc.cast(pa.array(source), pa.string())), False)
-    new = pc.binary_join_element_wise(pc.cast(pa.array(new_source), pa.string()), pc.struct_field(parts, "k"), ":")
-    return pc.if_else(own, new, ids)
+    new_prefix = pc.cast(pa.array(new_source), pa.string())
+    out = ids
+    # One pass per distinct old source (a shard has one): prefix tests and slices with a constant, no regex.
+    for s in np.unique(source):
+        prefix = f"{int(s)}:"
+        own = pc.and_(pc.equal(pa.array(source), pa.scalar(s, pa.int32())),
+                      pc.fill_null(pc.starts_with(ids, prefix), False))
+        rest = pc.utf8_slice_codeunits(ids, len(prefix))
+        out = pc.if_else(own, pc.binary_join_element_wise(new_prefix, rest, ":"), out)
+    return out
 
 
-def _check_unique(ids: pd.Series, spans: list[tuple[object, int]]) -> None:
+def _check_unique(ids: pd.Series, spans: list[tuple[object, int]], arrow: pa.Array | None = None) -> None:
+    if arrow is not None and pc.count_distinct(arrow, mode="all").as_py() == len(arrow):
+        return  # the common case, without hashing a column of Python strings
     dup = ids.duplicated(keep=False).to_numpy()
     if not dup.any():
         return
@@ -274,7 +282,7 @@ def _read_samples(path: Path, info: DatasetInfo) -> tuple[pa.Table, hash_cache.K
         raise WorkbenchError("missing (the dataset is incomplete)", path)
     try:
         stamp = stamp_of(path)
-        with pq.ParquetFile(path) as pf:
+        with pq.ParquetFile(path, pre_buffer=False) as pf:  # a few columns of one small file: no read-ahead
             schema, n_rows = pf.schema_arrow, pf.metadata.num_rows
             want = sample_schema(len(info.features.names))
             for f in want:

@@ -106,6 +106,9 @@ def _triplets(labels: np.ndarray, idx: np.ndarray, rng: np.random.Generator) -> 
     return anchors, pos, neg
 
 
+VAL_BLOCK = 512  # validation images per f_vis pass (as PaternModel.embed_patches batches them)
+
+
 def _fit(module: nn.Module, loss_fn: Callable[[np.ndarray], torch.Tensor], val_fn: Callable[[], float],
          batches: Callable[[int], list[np.ndarray]], lr: float, cfg: TrainConfig, name: str,
          log: Callable[[str], None] | None, epochs: int | None = None) -> dict:
@@ -143,6 +146,15 @@ def _batches(items: np.ndarray, size: int, rng: np.random.Generator) -> list[np.
     return [items[order[i:i + size]] for i in range(0, len(items), size)]
 
 
+def _embedded(model: PaternModel, data: TrainingData, idx: np.ndarray, views: np.ndarray,
+              device: torch.device) -> torch.Tensor:
+    """f_vis of one view per sample, VAL_BLOCK images at a time: the validation triplets in one pass held
+    3 × n_val images as floats (0.8 GB per hour of logs), the one part of training that grew with the data."""
+    blocks = [model.f_vis(_images(data, idx[i:i + VAL_BLOCK], views[i:i + VAL_BLOCK], device))
+              for i in range(0, len(idx), VAL_BLOCK)]
+    return torch.cat(blocks) if blocks else model.f_vis(_images(data, idx, views, device))
+
+
 def _images(data: TrainingData, idx: np.ndarray, views: np.ndarray, device: torch.device) -> torch.Tensor:
     # One view of each sample, read from wherever the patches are (a store on disk reads only those bytes).
     return torch.from_numpy(np.ascontiguousarray(data.patches[idx, views])).to(device).permute(0, 3, 1, 2)
@@ -161,7 +173,7 @@ def train_visual(model: PaternModel, data: TrainingData, tr: np.ndarray, va: np.
         return loss(*embs)
 
     def val() -> float:
-        embs = [model.f_vis(_images(data, x, v, dev)) for x, v in zip(va_trip, va_views)]
+        embs = [_embedded(model, data, x, v, dev) for x, v in zip(va_trip, va_views)]
         return float(loss(*embs))
 
     return _fit(model.f_vis, step, val, lambda e: _batches(np.stack(_triplets(data.labels, tr, rng), 1),

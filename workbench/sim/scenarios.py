@@ -30,6 +30,9 @@ _WALKS = {
     "pebble_pavement": "multicoloured pebbles in mortar; looks new, feels like concrete (novel)",
     "bush": "dark green leafy clumps; looks new, feels like marble rocks (novel)",
     "mud": "glossy brown mud; looks new, feels like nothing known (novel)",
+    "dirt": "packed brown trail dirt; looks new, feels like concrete (the trail's)",
+    "gravel": "loose grey-beige gravel; looks new, feels like concrete (the trail's)",
+    "mulch": "reddish-brown wood-chip mulch; looks new, feels like grass (the trail's)",
 }
 
 SCENARIOS: dict[str, Scenario] = {name: Scenario(name, f"walk on {desc}", name) for name, desc in _WALKS.items()}

@@ -1,7 +1,11 @@
 """How each terrain feels to the robot: the physical parameters behind the proprioceptive signals.
 
 Chosen so that feel, not looks, relates the novel terrains to the known ones: pebble_pavement feels like
-concrete, bush like marble_rocks, and mud like nothing known.
+concrete, bush like marble_rocks, and mud like nothing known. The long trail's (workbench.sim.trail): dirt and
+gravel feel like concrete (firm, flat footholds: dirt a touch softer and slipperier than concrete, gravel
+with a little more high-frequency rattle and slip from loose stones), and mulch like grass (compliant chips the
+feet sink 2-4 cm into, low-passed vibration), so PATERN⁺ extrapolates dirt and gravel to concrete's rank and
+mulch to grass's: the trail ranks its surfaces over mulch, as the paper's operator did.
 """
 
 from __future__ import annotations
@@ -37,6 +41,9 @@ PHYSICS: dict[str, TerrainPhysics] = {
                                       0.0, 0.5),
     "bush": TerrainPhysics(2.2, (6.0, 38.0), 42.0, 0.5, 5.0, 0.008, 0.007, 0.68, 0.03, 0.58, 0.095, 0.06, 0.75),
     "mud": TerrainPhysics(0.5, (2.0, 10.0), 8.0, 0.05, 1.0, 0.120, 0.025, 0.30, 0.150, 0.35, 0.04, 0.40, 0.45),
+    "dirt": TerrainPhysics(0.42, (12.0, 42.0), 50.0, 0.01, 0.6, 0.005, 0.002, 0.80, 0.008, 0.10, 0.015, 0.0, 0.5),
+    "gravel": TerrainPhysics(0.5, (15.0, 45.0), 55.0, 0.03, 0.9, 0.006, 0.002, 0.78, 0.010, 0.11, 0.02, 0.005, 0.5),
+    "mulch": TerrainPhysics(0.65, (4.0, 20.0), 7.5, 0.03, 1.0, 0.028, 0.007, 0.60, 0.018, 0.19, 0.032, 0.025, 0.6),
 }
 
 

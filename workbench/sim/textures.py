@@ -1,5 +1,8 @@
-"""Procedural top-down ground textures (concrete, grass, rocks, pebbles, bush, mud) and tree-shadow masks.
-Feature sizes are given in metres and converted with res_m, so textures look alike at any resolution."""
+"""Procedural top-down ground textures (concrete, grass, rocks, pebbles, bush, mud; the trail's dirt, gravel and
+mulch) and tree-shadow masks. Feature sizes are in metres, converted with res_m: textures look alike at any resolution.
+
+The trail's terrains: dirt is packed brown earth with embedded grit and faint boot scuffs; gravel loose grey-beige
+stones of 2-4 cm with dark gaps; mulch reddish-brown wood chips, elongated and criss-crossed, with deep shade."""
 
 from __future__ import annotations
 
@@ -9,6 +12,7 @@ import cv2
 import numpy as np
 
 TERRAIN_NAMES: tuple[str, ...] = ("concrete", "grass", "marble_rocks", "pebble_pavement", "bush", "mud")
+TRAIL_TERRAIN_NAMES: tuple[str, ...] = ("dirt", "gravel", "mulch")  # the long trail's own (workbench.sim.trail)
 
 _F32 = np.float32
 _CUBIC = 1.0 / 0.856  # cubic upsampling of an iid N(0,1) grid leaves std ~0.856
@@ -323,8 +327,61 @@ def _mud(rng, shape, res):
     return cv2.add(img, cv2.merge([s8, s8, cv2.convertScaleAbs(spec, alpha=140.0)]))
 
 
+def _dirt(rng, shape, res):
+    low = _fbm(rng, shape, res, [(3.0, 1.0), (1.0, 0.7), (0.3, 0.45)])
+    fine = _fbm(rng, shape, res, [(0.01, 1.0), (0.004, 0.6)])
+    # Embedded grit: sparse small light and dark specks where a fine noise peaks.
+    grit = _fbm(rng, shape, res, [(0.012, 1.0)])
+    light = _smoothstep(grit, 1.2, 1.8)
+    dark = _smoothstep(cv2.multiply(grit, -1.0), 1.4, 2.0)
+    height = cv2.addWeighted(low, 0.01, fine, 0.0008, 0.0)
+    mult = cv2.max(_shade(height, res, rng.uniform(0, 2 * math.pi), 0.8), 0.5)
+    dry = _fbm(rng, shape, res, [(1.5, 1.0), (0.5, 0.5)])  # drier, paler patches
+    return _compose((128, 98, 70), [(low, (10, 8, 6)), (fine, (6, 5, 4)), (dry, (8, 8, 7)),
+                                    (light, (45, 40, 32)), (dark, (-40, -32, -24))], mult)
+
+
+_GRAVEL = np.array([(150, 146, 138), (122, 118, 112), (176, 168, 152), (104, 98, 92), (160, 140, 118),
+                    (190, 184, 172), (136, 124, 108), (88, 86, 84)], np.float64)  # greys, beiges, a few dark
+
+
+def _gravel(rng, shape, res):
+    d1, labels = _voronoi(rng, shape, res, 0.035, jitter=0.45, keep=0.9)
+    nl = int(labels.max()) + 1
+    tone = (_GRAVEL[rng.integers(0, len(_GRAVEL), nl)] * rng.uniform(0.85, 1.12, (nl, 1))).astype(_F32)
+    rad = rng.uniform(0.017, 0.024, nl).astype(_F32)[labels]
+    rel = cv2.divide(d1, rad, dst=d1)
+    cv2.scaleAdd(_noise(rng, shape, res, 0.008), 0.15, rel, dst=rel)
+    stone = cv2.min(cv2.max(cv2.addWeighted(rel, -4.0, rel, 0.0, 4.6), 0.0), 1.0)
+    cv2.multiply(stone, _cell_edges(labels).astype(_F32), dst=stone)
+    dome = cv2.max(cv2.subtract(1.0, cv2.multiply(rel, rel)), 0.0)
+    shade = _shade(cv2.multiply(dome, rad), res, rng.uniform(0, 2 * math.pi), 0.35)
+    # Stones lit, gaps between them deep and dark (loose stones leave holes, not mortar).
+    mult = cv2.multiply(shade, cv2.addWeighted(stone, 0.75, dome, 0.15, 0.18))
+    drift = _fbm(rng, shape, res, [(2.0, 1.0), (0.6, 0.6)])
+    cv2.multiply(mult, cv2.addWeighted(drift, 0.05, drift, 0.0, 1.0), dst=mult)
+    chans = []
+    for c in range(3):
+        ch = cv2.multiply(tone[:, c][labels], mult)
+        chans.append(cv2.convertScaleAbs(cv2.add(ch, cv2.multiply(cv2.subtract(1.0, stone), 35.0 - 5 * c))))
+    return cv2.merge(chans)
+
+
+def _mulch(rng, shape, res):
+    # Wood chips: noise smeared along several random directions, the brightest layer on top.
+    chips = _smoothstep(_streaks(rng, shape, res, 4, 0.05, 0.015), 0.2, 1.8)
+    hue = _streaks(rng, shape, res, 2, 0.04, 0.02)  # per-chip tint: redder or greyer wood
+    patch = _fbm(rng, shape, res, [(1.2, 1.0), (0.4, 0.6)])
+    height = cv2.addWeighted(chips, 0.01, patch, 0.01, 0.0)
+    shade = cv2.max(_shade(height, res, rng.uniform(0, 2 * math.pi), 0.6), 0.35)
+    mult = cv2.multiply(shade, cv2.addWeighted(chips, 0.6, chips, 0.0, 0.45))
+    return _compose((104, 62, 38), [(chips, (36, 22, 12)), (hue, (10, 4, 0)), (patch, (8, 6, 4)),
+                                    (_noise(rng, shape, res, 0.006), (4, 3, 2))], mult)
+
+
 _BUILDERS = {"concrete": _concrete, "grass": _grass, "marble_rocks": _marble_rocks,
-             "pebble_pavement": _pebble_pavement, "bush": _bush, "mud": _mud}
+             "pebble_pavement": _pebble_pavement, "bush": _bush, "mud": _mud,
+             "dirt": _dirt, "gravel": _gravel, "mulch": _mulch}
 
 
 def _check(shape, res_m):
@@ -339,7 +396,7 @@ def _check(shape, res_m):
 def terrain_texture(name: str, shape: tuple[int, int], res_m: float, rng: np.random.Generator) -> np.ndarray:
     """uint8 RGB image of shape (H, W, 3) of terrain `name` covering H*res_m x W*res_m metres."""
     if name not in _BUILDERS:
-        raise ValueError(f"unknown terrain {name!r}; valid names: {', '.join(TERRAIN_NAMES)}")
+        raise ValueError(f"unknown terrain {name!r}; valid names: {', '.join(_BUILDERS)}")
     (h, w), work, res_m = _check(shape, res_m)
     return np.ascontiguousarray(_BUILDERS[name](rng, work, res_m)[:h, :w], dtype=np.uint8)
 
