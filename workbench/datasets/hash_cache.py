@@ -79,6 +79,10 @@ def _connect() -> sqlite3.Connection | None:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             conn = sqlite3.connect(path, timeout=5.0, check_same_thread=False)
+            # Write-ahead log, no fsync per commit: a crash may lose the last entries (they cost a hash next
+            # time), never consistency; a synced commit took 13 ms, more than hashing a small file.
+            conn.execute("PRAGMA journal_mode=WAL")
+            conn.execute("PRAGMA synchronous=NORMAL")
             with conn:
                 conn.execute("CREATE TABLE IF NOT EXISTS verified (path TEXT, dev INTEGER, ino INTEGER, "
                              "size INTEGER, mtime_ns INTEGER, ctime_ns INTEGER, sha256 TEXT, "
