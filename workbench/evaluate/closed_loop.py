@@ -87,6 +87,32 @@ class StepRecorder(Protocol):
     def step(self, s: Step) -> None: ...
 
 
+def blocked_cells(grid: CostGrid, obstacles: np.ndarray, radius: float) -> np.ndarray:
+    """Grid cells whose centre is within an obstacle's radius plus the robot's: the cost-to-go's walls."""
+    gx, gy = np.meshgrid(grid.origin[0] + grid.res * np.arange(grid.cost.shape[1]),
+                         grid.origin[1] + grid.res * np.arange(grid.cost.shape[0]))
+    blocked = np.zeros(grid.cost.shape, bool)
+    for ox, oy, r in obstacles:
+        blocked |= np.hypot(gx - ox, gy - oy) <= r + radius
+    return blocked
+
+
+def perceive(renderer: Renderer, proj: BevProjector, costs: CostBackend, cmap_cfg: CostMapConfig, frac: np.ndarray,
+             k: int, pose: tuple[float, float, float], v: float) -> tuple[np.ndarray, np.ndarray, CostMap]:
+    """Frame k at `pose` (BGR, decoded), its bird's-eye view (RGB) and cost map."""
+    # Through JPEG as the recordings are: the model was trained on decoded frames.
+    jpeg = renderer.encode(renderer.render(k, *pose, v))
+    frame = np.asarray(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
+    bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
+    return frame, bev, costs(bev, proj, cmap_cfg, frac)
+
+
+def turn_toward(goal: tuple[float, float] | np.ndarray, pose: tuple[float, float, float], w_max: float) -> float:
+    """Boxed in: the turn rate on the spot toward the goal."""
+    x, y, yaw = pose
+    return float(np.sign(np.angle(np.exp(1j * (np.arctan2(goal[1] - y, goal[0] - x) - yaw)))) or 1.0) * w_max
+
+
 def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: LoopConfig | None = None,
               recorder: StepRecorder | None = None, label: tuple[str, str, int] = ("", "", 0),
               costs: CostBackend | None = None) -> Trial:
@@ -112,11 +138,7 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
     obstacles = np.asarray(world.obstacles, float).reshape(-1, 3)
     grid = CostGrid.empty((xmin, ymin, xmax, ymax), cfg.grid_res_m, cfg.costmap.unknown_cost)
     ctg = CostToGo(grid.cost.shape, grid.origin, grid.res)
-    gx, gy = np.meshgrid(grid.origin[0] + grid.res * np.arange(grid.cost.shape[1]),
-                         grid.origin[1] + grid.res * np.arange(grid.cost.shape[0]))
-    blocked = np.zeros(grid.cost.shape, bool)
-    for ox, oy, r in obstacles:
-        blocked |= np.hypot(gx - ox, gy - oy) <= r + cfg.planner.robot_radius
+    blocked = blocked_cells(grid, obstacles, cfg.planner.robot_radius)
     renderer = proj = frac = None
     if model is None:  # nothing is learned or seen: the geometric cost-to-go never changes
         ctg.solve(np.full(grid.cost.shape, per_metre(0.0, cfg.planner)), blocked, goal)
@@ -137,11 +159,7 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
         frame = bev = cmap = None
         if model is not None:
             assert renderer is not None and proj is not None and frac is not None and costs is not None  # made above
-            # Through JPEG as the recordings are: the model was trained on decoded frames.
-            jpeg = renderer.encode(renderer.render(k, x, y, yaw, v))
-            frame = np.asarray(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
-            bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
-            cmap = costs(bev, proj, cfg.costmap, frac)
+            frame, bev, cmap = perceive(renderer, proj, costs, cfg.costmap, frac, k, (x, y, yaw), v)
             grid.update(cmap, x, y, yaw)
             ctg.solve(np.asarray(per_metre(grid.cost, cfg.planner)), blocked, goal)
         cost_at = None if model is None else (lambda xy: grid.lookup(xy, unknown))
@@ -152,8 +170,7 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
                                (x, y, yaw), np.asarray(path)))
         v, w = p.command
         if p.best < 0:  # boxed in: turn on the spot toward the goal
-            v, w = 0.0, float(np.sign(np.angle(np.exp(1j * (np.arctan2(goal[1] - y, goal[0] - x) - yaw)))) or 1.0) \
-                * cfg.planner.w_max
+            v, w = 0.0, turn_toward(goal, (x, y, yaw), cfg.planner.w_max)
         step = rollout((x, y, yaw), np.array([[v, w]]), one_step)[0, -1]
         x, y, yaw = (float(s) for s in step)
         path.append((x, y))

@@ -24,7 +24,7 @@ from ..sim.camera import CameraRig, Renderer, lighting
 from ..sim.robot import RobotConfig
 from ..sim.trail import TRAIL_TERRAINS, Trail
 from ..sim.world import World
-from .closed_loop import LoopConfig
+from .closed_loop import LoopConfig, blocked_cells, perceive, turn_toward
 from .metrics import densify
 
 # The operator's ranking on the trail, from the paper's Q3 text: "preferring dirt, gravel and concrete over bush,
@@ -171,14 +171,9 @@ def drive(trail: Trail, model: PaternModel | None, *, seed: int, cfg: DriveConfi
                 > cfg.recentre_m:
             grid = _regrid(grid, x, y, cfg, unknown)
             ctg = CostToGo(grid.cost.shape, grid.origin, grid.res)
-            gx, gy = np.meshgrid(grid.origin[0] + grid.res * np.arange(grid.cost.shape[1]),
-                                 grid.origin[1] + grid.res * np.arange(grid.cost.shape[0]))
             trees = trail.trees
-            near = np.hypot(trees[:, 0] - x, trees[:, 1] - y) < cfg.plan_m
-            obstacles = trees[near]
-            blocked = np.zeros(grid.cost.shape, bool)
-            for ox, oy, r in obstacles:
-                blocked |= np.hypot(gx - ox, gy - oy) <= r + pc.robot_radius
+            obstacles = trees[np.hypot(trees[:, 0] - x, trees[:, 1] - y) < cfg.plan_m]
+            blocked = blocked_cells(grid, obstacles, pc.robot_radius)
         assert ctg is not None and blocked is not None and obstacles is not None
         r_now, ri = _route_progress(route, cum, np.array([x, y]), ri)
         r_goal = min(cum[-1], r_now + cfg.lookahead_m)
@@ -189,10 +184,7 @@ def drive(trail: Trail, model: PaternModel | None, *, seed: int, cfg: DriveConfi
         cost_at: Callable[[np.ndarray], np.ndarray] | None
         if textured:
             assert renderer is not None and proj is not None and frac is not None and costs is not None
-            jpeg = renderer.encode(renderer.render(k % 4096, x, y, yaw, v))
-            frame = np.asarray(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
-            bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
-            cmap = costs(bev, proj, lc.costmap, frac)
+            frame, _, cmap = perceive(renderer, proj, costs, lc.costmap, frac, k % 4096, (x, y, yaw), v)
             grid.update(cmap, x, y, yaw)
             ctg.solve(np.asarray(per_metre(grid.cost, pc)), blocked, (float(goal[0]), float(goal[1])))
             cost_at = partial(grid.lookup, unknown=unknown)
@@ -204,8 +196,7 @@ def drive(trail: Trail, model: PaternModel | None, *, seed: int, cfg: DriveConfi
         p = plan((x, y, yaw), (v, w), lc.control_dt, ctg.lookup, cost_at, pc, obstacles, partial(_inside, lo, hi))
         v, w = p.command
         if p.best < 0:  # boxed in: turn on the spot toward the goal
-            v = 0.0
-            w = float(np.sign(np.angle(np.exp(1j * (np.arctan2(goal[1] - y, goal[0] - x) - yaw)))) or 1.0) * pc.w_max
+            v, w = 0.0, turn_toward(goal, (x, y, yaw), pc.w_max)
         nx, ny, nyaw = (float(q) for q in rollout((x, y, yaw), np.array([[v, w]]), one_step)[0, -1])
         seg_len, seg_aligned = _judge(trail, world, label_rank, (x, y), (nx, ny), s_best)
         distance += seg_len
