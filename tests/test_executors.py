@@ -10,6 +10,7 @@ import pytest
 
 from workbench.errors import WorkbenchError
 from workbench.executors import Inline, Local, TaskFailed, make_executor
+from workbench.executors.base import worker_threads
 
 
 def square(x: int) -> int:
@@ -80,6 +81,20 @@ def test_workers_start_safely_after_torch_ran_threads():
     torch.ones(256, 256).matmul(torch.ones(256, 256))
     assert "torch" in sys.modules
     assert sorted(dict(Local(2).map(torch_sum, [0, 1, 2])).values()) == [262144.0, 262145.0, 262146.0]
+
+
+def threads_seen(_: int) -> tuple[int, int, int]:
+    import cv2
+    import torch
+
+    return torch.get_num_threads(), cv2.getNumThreads(), os.getpid()
+
+
+def test_local_workers_share_the_cores_rather_than_each_taking_all():
+    cores = len(os.sched_getaffinity(0))
+    seen = dict(Local(2).map(threads_seen, [0, 1, 2, 3])).values()
+    assert {(t, c) for t, c, _ in seen} == {(max(1, cores // 2), max(1, cores // 2))}
+    assert worker_threads(1) == cores and worker_threads(3 * cores) == 1
 
 
 def test_executor_mistakes_are_one_line_errors():

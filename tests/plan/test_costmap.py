@@ -1,3 +1,4 @@
+import cv2
 import numpy as np
 import pytest
 import torch
@@ -5,7 +6,17 @@ import torch
 from workbench.models.meta import ModelMeta
 from workbench.models.model import PaternModel, load
 from workbench.models.networks import Architecture
-from workbench.plan.costmap import CostMapConfig, cost_map, cost_map_per_tile, extract_tiles, tile_valid_fraction
+from workbench.plan.costmap import (
+    CostMapConfig,
+    _fully_convolutional,
+    _phi_fully_convolutional,
+    cost_map,
+    cost_map_per_tile,
+    extract_tiles,
+    rows_used,
+    seen_box,
+    tile_valid_fraction,
+)
 
 from .conftest import to_world
 
@@ -19,7 +30,39 @@ def test_fast_cost_map_equals_the_per_tile_reference(env1_frame, arch):
     ref = cost_map_per_tile(model, env1_frame.bev, env1_frame.proj)
     assert fast.cost.shape == (22, 45)
     assert np.abs(fast.cost - ref.cost).max() <= 1e-4
-    assert np.abs(fast.phi - ref.phi).max() <= 1e-4
+    box = np.zeros(fast.cost.shape, bool)
+    box[seen_box(fast.coverage, CostMapConfig())] = True
+    assert fast.valid[box].any() and not fast.valid[~box].any()
+    assert np.abs(fast.phi[box] - ref.phi[box]).max() <= 1e-4
+    assert np.isnan(fast.phi[~box]).all()  # never computed: unknown whatever they show
+
+
+def test_the_seen_box_and_the_rows_it_needs_change_no_bit(env1_frame, trained_model):
+    """The closed loop computes only the box around the seen tiles, from a BEV warped only down to the rows they
+    and the seen pixels use: every valid tile's φ and cost are the bits of the pass over the whole BEV, with one
+    thread or two (a Local worker runs one)."""
+    model, cfg, proj = load(trained_model), CostMapConfig(), env1_frame.proj
+    frac = tile_valid_fraction(proj.valid, cfg)
+    full = (slice(0, frac.shape[0]), slice(0, frac.shape[1]))
+    whole = _phi_fully_convolutional(model, env1_frame.bev, _fully_convolutional(model, cfg), full, cfg)
+    valid = frac >= cfg.min_valid
+    frame = cv2.cvtColor(env1_frame.bev, cv2.COLOR_RGB2BGR)  # any image will do: warp the BEV itself as a frame
+    frame = cv2.resize(frame, (proj.camera.width, proj.camera.height))
+    rows = rows_used(proj, cfg, frac)
+    assert proj.seen_rows <= rows < proj.cfg.height_px
+    short, long = proj.project(frame, rows=rows), proj.project(frame)
+    assert np.array_equal(short[:rows], long[:rows]) and not short[rows:].any()
+    assert np.array_equal(proj.masked(short), proj.masked(long))
+    threads = torch.get_num_threads()
+    try:
+        for n in (1, 2):
+            torch.set_num_threads(n)
+            cm = cost_map(model, env1_frame.bev, proj, cfg, frac)
+            assert np.array_equal(cm.phi[valid], whole[valid])
+            again = cost_map(model, short, proj, cfg, frac)
+            assert np.array_equal(again.cost, cost_map(model, long, proj, cfg, frac).cost)
+    finally:
+        torch.set_num_threads(threads)
 
 
 def test_tiles_are_the_models_patches_and_unseen_tiles_cost_unknown(env1_frame, trained_model):

@@ -36,3 +36,24 @@ def test_cheap_ground_is_preferred_over_a_shorter_expensive_line():
     ctg.solve(cost, np.zeros(ctg.shape, bool), (12.0, 9.6))
     # From the strip's far end the strip wins over the straight expensive diagonal.
     assert ctg.lookup(np.array([[0.0, 9.6]]))[0] < 5.0 * 12.0 * 0.5
+
+
+def test_solves_equal_scipys_undirected_graph_bit_for_bit_as_costs_and_walls_change():
+    """The graph's layout is kept between solves (only the weights change): each field must be the one scipy
+    gives for the plain undirected graph of that step's costs and walls."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    ctg, gx, gy = _grid(n=40)
+    rng = np.random.default_rng(5)
+    for k in range(6):
+        cost = rng.uniform(0.2, 4.0, ctg.shape)
+        blocked = np.hypot(gx - 3.0 - 0.2 * (k // 2), gy - 4.0) < 1.0  # the same walls twice, then moved
+        field = ctg.solve(cost, blocked, (7.0, 7.0)).copy()
+        b, c = blocked.ravel(), cost.ravel()
+        ok = ~(b[ctg.src] | b[ctg.dst] | b[ctg.via].any(axis=1))
+        w = ctg.length[ok] * (c[ctg.src[ok]] + c[ctg.dst[ok]]) / 2
+        graph = csr_matrix((np.maximum(w, 1e-9), (ctg.src[ok], ctg.dst[ok])), shape=(c.size, c.size))
+        want = dijkstra(graph, directed=False, indices=35 * 40 + 35).reshape(ctg.shape)
+        assert np.array_equal(field, np.where(np.isfinite(want), want, UNREACHABLE))
+        assert (field[blocked] == UNREACHABLE).all() and field[35, 35] == 0

@@ -12,7 +12,7 @@ import numpy as np
 from ..geometry import planar_pose
 from ..models.model import PaternModel
 from ..plan.bev import BevConfig, BevProjector
-from ..plan.costmap import CostBackend, CostMap, CostMapConfig, TorchCosts, tile_valid_fraction
+from ..plan.costmap import CostBackend, CostMap, CostMapConfig, TorchCosts, rows_used, tile_valid_fraction
 from ..plan.costtogo import CostToGo
 from ..plan.dwa import Plan, PlannerConfig, per_metre, plan, rollout
 from ..plan.grid import CostGrid
@@ -99,11 +99,12 @@ def blocked_cells(grid: CostGrid, obstacles: np.ndarray, radius: float) -> np.nd
 
 def perceive(renderer: Renderer, proj: BevProjector, costs: CostBackend, cmap_cfg: CostMapConfig, frac: np.ndarray,
              k: int, pose: tuple[float, float, float], v: float) -> tuple[np.ndarray, np.ndarray, CostMap]:
-    """Frame k at `pose` (BGR, decoded), its bird's-eye view (RGB) and cost map."""
+    """Frame k at `pose` (BGR, decoded), its bird's-eye view (RGB; black below the rows that the cost map and the
+    seen pixels use) and cost map."""
     # Through JPEG as the recordings are: the model was trained on decoded frames.
     jpeg = renderer.encode(renderer.render(k, *pose, v))
     frame = np.asarray(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
-    bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB))
+    bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), rows=rows_used(proj, cmap_cfg, frac))
     return frame, bev, costs(bev, proj, cmap_cfg, frac)
 
 

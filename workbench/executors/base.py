@@ -56,8 +56,25 @@ class _Failure:
 _SHARED: list[Any] = []  # in a Local worker process: the map's `shared`, received once when the worker starts
 
 
-def _receive(shared: Any) -> None:
+def _start_worker(threads: int, shared: Any) -> None:
+    """In a Local worker as it starts: its share of the cores for every runtime (the workers together fill the
+    machine instead of each taking all of it), and the map's `shared`."""
+    import os
+
+    import cv2
+
+    os.environ["OMP_NUM_THREADS"] = str(threads)  # for a torch imported later
+    cv2.setNumThreads(threads)
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(threads)
     _SHARED[:] = [shared]
+
+
+def worker_threads(workers: int) -> int:
+    """Threads per runtime in each of `workers` processes sharing this machine's cores."""
+    import os
+
+    return max(1, len(os.sched_getaffinity(0)) // workers)
 
 
 def _call_shared(fn: Callable[..., Any], task: Any) -> Any:
@@ -87,11 +104,14 @@ class Local:
         if self.workers == 1 or len(tasks) <= 1:
             yield from Inline().map(fn, tasks, shared)
             return
-        init = None if shared is None else (_receive, (shared,))
+        n = min(self.workers, len(tasks))
+        # No task of a Local worker trains (what does would get other bits from another thread count): cost maps,
+        # plans and ingest give the same bits with 1 thread as with 2 (tests/evaluate/test_cost_backend.py).
+        init = (_start_worker, (worker_threads(n), shared))
         # A process whose torch has run its OpenMP threads cannot fork safely (the children hang in their first
         # parallel region): such a driver's workers start from a fresh server process.
         start = "forkserver" if "torch" in sys.modules else None
-        with process_pool(min(self.workers, len(tasks)), init, start) as pool:
+        with process_pool(n, init, start) as pool:
             call = _call if shared is None else _call_shared
             pending = {pool.submit(call, fn, task): i for i, task in enumerate(tasks)}
             while pending:

@@ -48,6 +48,8 @@ class BevProjector:
         self.bev_to_image = ground_to_image(camera, t_ground_cam) @ self.bev_to_ground
         self.valid, near = self._valid_mask()
         self._mask = near.astype(np.uint8)
+        seen = np.nonzero(self.valid.any(1))[0]
+        self.seen_rows = int(seen[-1]) + 1 if seen.size else 0  # BEV rows (from the far edge) holding every seen pixel
 
     def _valid_mask(self) -> tuple[np.ndarray, np.ndarray]:
         """(seen: ground inside the image and range; near: in front of the camera and in range)."""
@@ -72,15 +74,24 @@ class BevProjector:
         """BEV (col, row) of ground points given in the robot's frame: the inverse of `ground`."""
         return bev_pixel(self.cfg, forward, left)
 
-    def project(self, image: np.ndarray) -> np.ndarray:
+    def project(self, image: np.ndarray, rows: int | None = None) -> np.ndarray:
         """The BEV of one frame (same channel order as `image`). Ground beside the field of view repeats the
         image's edge rather than going black: a partly seen tile then keeps its colours, which black would
-        push far from anything the model was trained on; beyond `max_range_m` the BEV is black."""
+        push far from anything the model was trained on; beyond `max_range_m` the BEV is black. `rows` warps
+        only the first rows (the far part; the same pixels) and leaves the rest black: the ground nearest the
+        robot is out of view, and its mirrored fill is the slowest part of the warp."""
         if self.undistort is not None:
             image = cv2.remap(image, *self.undistort, cv2.INTER_LINEAR)
-        bev = cv2.warpPerspective(image, self.bev_to_image, (self.cfg.width_px, self.cfg.height_px),
-                                  flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT_101)
-        return cv2.bitwise_and(bev, bev, mask=self._mask)
+        h, w = self.cfg.height_px, self.cfg.width_px
+        rows = h if rows is None else min(max(rows, 1), h)
+        part = cv2.warpPerspective(image, self.bev_to_image, (w, rows),
+                                   flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT_101)
+        part = cv2.bitwise_and(part, part, mask=self._mask[:rows])
+        if rows == h:
+            return part
+        bev = np.zeros((h, w, *part.shape[2:]), part.dtype)
+        bev[:rows] = part
+        return bev
 
     def masked(self, bev: np.ndarray) -> np.ndarray:
         """The BEV for showing: black wherever the camera did not see (not the model's mirrored fill)."""

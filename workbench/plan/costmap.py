@@ -1,7 +1,8 @@
 """Cost maps: the BEV tiled into 64-px patches at a stride, each through f_vis and u_vis, cost exp(-u_vis).
 
 With valid convolutions a tile's features are a crop of the whole BEV's feature map, so the map is computed in
-one fully convolutional pass; `cost_map_per_tile` is the straightforward reference it must equal.
+one fully convolutional pass; `cost_map_per_tile` is the straightforward reference it must equal. Only the box
+around the seen tiles is computed: every tile outside it is unknown whatever it shows.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ class CostMapConfig:
 class CostMap:
     cost: np.ndarray  # (R, C) float32 exp(-u_vis) per tile; unknown_cost where not valid
     utility: np.ndarray  # (R, C) float32 u_vis per tile; NaN where not valid
-    phi: np.ndarray  # (R, C, 8) float32 φ_vis per tile (computed for every tile); (R, C, 0) from an exported graph
+    phi: np.ndarray  # (R, C, 8) float32 φ_vis per tile (NaN outside `seen_box`); (R, C, 0) from an exported graph
     valid: np.ndarray  # (R, C) bool: enough of the tile was seen
     coverage: np.ndarray  # (R, C) float32 fraction of each tile's pixels that were seen
     forward: np.ndarray  # (R,) tile-centre distance ahead of the robot, m
@@ -80,9 +81,34 @@ def _fully_convolutional(model: PaternModel, cfg: CostMapConfig) -> int | None:
     return cfg.stride_px // step if side == 1 else None
 
 
+def seen_box(frac: np.ndarray, cfg: CostMapConfig) -> tuple[slice, slice]:
+    """Tile rows and columns of the smallest box holding every valid tile (empty if none is)."""
+    rows, cols = np.nonzero((frac >= cfg.min_valid).any(1))[0], np.nonzero((frac >= cfg.min_valid).any(0))[0]
+    if rows.size == 0:
+        return slice(0, 0), slice(0, 0)
+    return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
+
+
+def rows_used(proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> int:
+    """BEV rows (from the far edge) that the cost map and the seen pixels lie in: `BevProjector.project(rows=)`
+    may leave the rest out."""
+    box, _ = seen_box(frac, cfg)
+    tiles = (box.stop - 1) * cfg.stride_px + cfg.tile_px if box.stop > box.start else 0
+    return max(tiles, proj.seen_rows)
+
+
+def _box_pixels(box: tuple[slice, slice], cfg: CostMapConfig) -> tuple[slice, slice]:
+    """The BEV pixels the tiles of `box` cover."""
+    (r, c), s, t = box, cfg.stride_px, cfg.tile_px
+    return slice(r.start * s, (r.stop - 1) * s + t), slice(c.start * s, (c.stop - 1) * s + t)
+
+
 @torch.no_grad()
-def _phi_fully_convolutional(model: PaternModel, bev: np.ndarray, last_stride: int, n: tuple[int, int]) -> np.ndarray:
-    x = torch.from_numpy(np.ascontiguousarray(bev)).permute(2, 0, 1)[None]
+def _phi_fully_convolutional(model: PaternModel, bev: np.ndarray, last_stride: int, box: tuple[slice, slice],
+                             cfg: CostMapConfig) -> np.ndarray:
+    n = (box[0].stop - box[0].start, box[1].stop - box[1].start)
+    # Channels first in memory: pooling a channels-last view of 3 channels takes twice as long (same values).
+    x = torch.from_numpy(np.ascontiguousarray(bev[_box_pixels(box, cfg)])).permute(2, 0, 1).contiguous()[None]
     feats = model.f_vis.features(x, last_stride=last_stride)[0, :, : n[0], : n[1]]
     return model.f_vis.embed(feats.permute(1, 2, 0).reshape(-1, feats.shape[0])).numpy().reshape(*n, -1)
 
@@ -104,26 +130,37 @@ def _centres(proj: BevProjector, cfg: CostMapConfig) -> tuple[np.ndarray, np.nda
 
 
 def _assemble(model: PaternModel, phi: np.ndarray, frac: np.ndarray, proj: BevProjector,
-              cfg: CostMapConfig) -> CostMap:
-    u = model.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(frac.shape).astype(np.float32)
+              cfg: CostMapConfig, box: tuple[slice, slice] | None = None) -> CostMap:
+    """The map from the φ of the tiles in `box` (default: every tile)."""
+    box = box or (slice(0, frac.shape[0]), slice(0, frac.shape[1]))
+    full = np.full((*frac.shape, phi.shape[-1]), np.nan, np.float32)
+    full[box] = phi
+    u = np.full(frac.shape, np.nan, np.float32)
+    if phi.size:
+        u[box] = model.utility_vis(phi.reshape(-1, phi.shape[-1])).reshape(phi.shape[:2])
     valid = frac >= cfg.min_valid
     forward, left = _centres(proj, cfg)
     return CostMap(cost=np.where(valid, np.exp(-u), cfg.unknown_cost).astype(np.float32),
-                   utility=np.where(valid, u, np.nan).astype(np.float32), phi=phi.astype(np.float32), valid=valid,
+                   utility=np.where(valid, u, np.nan).astype(np.float32), phi=full, valid=valid,
                    coverage=frac.astype(np.float32), forward=forward, left=left,
                    stride_m=cfg.stride_px / proj.cfg.px_per_m)
 
 
 def cost_map(model: PaternModel, bev: np.ndarray, proj: BevProjector, cfg: CostMapConfig = CostMapConfig(),
              frac: np.ndarray | None = None) -> CostMap:
-    """The cost map of one RGB BEV made by `proj`; `frac` caches `tile_valid_fraction(proj.valid)`."""
+    """The cost map of one RGB BEV made by `proj`; `frac` caches `tile_valid_fraction(proj.valid)`. Only the
+    tiles in `seen_box` are computed, exactly as in a pass over the whole BEV."""
     frac = tile_valid_fraction(proj.valid, cfg) if frac is None else frac
+    box = seen_box(frac, cfg)
     last = _fully_convolutional(model, cfg)
-    if last is None:
-        phi = model.embed_patches(extract_tiles(bev, cfg)).reshape(*frac.shape, -1)
+    if box[0].stop == box[0].start:
+        phi = np.zeros((0, 0, model.f_vis.head.out_features), np.float32)
+    elif last is None:
+        shape = (box[0].stop - box[0].start, box[1].stop - box[1].start)
+        phi = model.embed_patches(extract_tiles(bev[_box_pixels(box, cfg)], cfg)).reshape(*shape, -1)
     else:
-        phi = _phi_fully_convolutional(model, bev, last, frac.shape)
-    return _assemble(model, phi, frac, proj, cfg)
+        phi = _phi_fully_convolutional(model, bev, last, box, cfg)
+    return _assemble(model, phi, frac, proj, cfg, box)
 
 
 def cost_map_per_tile(model: PaternModel, bev: np.ndarray, proj: BevProjector,

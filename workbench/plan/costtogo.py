@@ -43,22 +43,33 @@ class CostToGo:
         self.src, self.dst, length, self.via = neighbour_pairs(*shape, connectivity)
         self.length = length * step
         self.field = np.zeros(shape)
-        self._blocked: np.ndarray | None = None  # the last blocked mask and the edges it leaves: obstacles
-        self._ok: np.ndarray | None = None  # rarely change between solves, the costs every step
+        self._blocked: np.ndarray | None = None  # the last blocked mask and the graph it leaves: obstacles
+        self._graph: tuple[np.ndarray, ...] = ()  # rarely change between solves, the costs every step
+
+    def _layout(self, blocked: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The open edges (src, dst, length) and their CSR layout in both directions (indptr, indices, and which
+        edge each entry is): the graph's structure, so that a solve only fills in the weights."""
+        b = blocked.ravel()
+        ok = ~(b[self.src] | b[self.dst] | b[self.via].any(axis=1))
+        src, dst = self.src[ok], self.dst[ok]
+        rows, cols = np.concatenate([src, dst]), np.concatenate([dst, src])
+        order = np.lexsort((cols, rows))
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=b.size))]).astype(np.int32)
+        edge = np.concatenate([np.arange(src.size)] * 2)[order]
+        return src, dst, self.length[ok], indptr, cols[order].astype(np.int32), edge
 
     def solve(self, cost: np.ndarray, blocked: np.ndarray, goal: tuple[float, float]) -> np.ndarray:
         """The cheapest cost from every cell to the goal's cell, where an edge costs its length times the mean
         per-metre cost of its two cells; blocked cells (and cells cut off by them) get UNREACHABLE."""
         c = cost.ravel()
         if self._blocked is None or not np.array_equal(blocked, self._blocked):
-            b = blocked.ravel()
-            self._blocked, self._ok = blocked.copy(), ~(b[self.src] | b[self.dst] | b[self.via].any(axis=1))
-        ok = self._ok
-        w = self.length[ok] * (c[self.src[ok]] + c[self.dst[ok]]) / 2
-        n = c.size
-        graph = csr_matrix((np.maximum(w, 1e-9), (self.src[ok], self.dst[ok])), shape=(n, n))
+            self._blocked, self._graph = blocked.copy(), self._layout(blocked)
+        src, dst, length, indptr, indices, edge = self._graph
+        w = np.maximum(length * (c[src] + c[dst]) / 2, 1e-9)
+        # Each undirected edge stored both ways: the same relaxations as directed=False, without its transpose.
+        graph = csr_matrix((w[edge], indices, indptr), shape=(c.size, c.size))
         gc, gr = self.cell(np.asarray(goal, float))
-        field = dijkstra(graph, directed=False, indices=int(gr * self.shape[1] + gc)).reshape(self.shape)
+        field = dijkstra(graph, directed=True, indices=int(gr * self.shape[1] + gc)).reshape(self.shape)
         self.field = np.where(np.isfinite(field), field, UNREACHABLE)
         return self.field
 
