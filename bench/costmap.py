@@ -23,7 +23,16 @@ from workbench.models.meta import ModelMeta
 from workbench.models.model import PaternModel
 from workbench.models.networks import Architecture
 from workbench.plan.bev import BevProjector
-from workbench.plan.costmap import CostMapConfig, cost_map, cost_map_per_tile, tile_valid_fraction
+from workbench.plan.costmap import (
+    CostMapConfig,
+    _assemble,
+    _fully_convolutional,
+    _phi_fully_convolutional,
+    cost_map,
+    cost_map_per_tile,
+    rows_used,
+    tile_valid_fraction,
+)
 from workbench.sim.camera import Renderer, lighting
 from workbench.sim.simulate import SimConfig, plan
 
@@ -68,10 +77,21 @@ def main() -> None:
     r, c = fast.cost.shape
     print(f"BEV {bev.shape[0]} x {bev.shape[1]} px, stride {cfg.stride_px}: {r} x {c} = {r * c} tiles "
           f"({int(fast.valid.sum())} seen)")
-    print(f"fully convolutional: {t_fast:.1f} ms median (target <= 50 ms, >= 20 Hz)")
+    print(f"fully convolutional (the seen box): {t_fast:.1f} ms median (target <= 50 ms, >= 20 Hz)")
     print(f"per-tile reference:  {t_ref:.1f} ms median")
     print(f"speed-up: {t_ref / t_fast:.1f}x; max |cost difference| {diff:.2e} (target <= 1e-4)")
     print(f"BEV warp of the frame: {t_bev:.1f} ms median")
+    # What the closed loop saves, bit for bit: only the box around the seen tiles, from a BEV warped only as far
+    # down as they and the seen pixels reach, against the pass over every tile of the whole BEV.
+    whole = (slice(0, frac.shape[0]), slice(0, frac.shape[1]))
+    last = _fully_convolutional(model, cfg)
+    rows = rows_used(proj, cfg, frac)
+    t_box, t_whole = interleaved_ms([lambda: cost_map(model, bev, proj, cfg, frac), lambda: _assemble(
+        model, _phi_fully_convolutional(model, bev, last, whole, cfg), frac, proj, cfg)], 15)
+    t_rows, t_all = interleaved_ms([lambda: proj.project(frame, rows=rows), lambda: proj.project(frame)], 15)
+    print(f"seen box ({int(fast.valid.sum())} valid tiles): {t_box:.1f} ms vs every tile {t_whole:.1f} ms: "
+          f"{t_whole / t_box:.2f}x; warp of {rows} rows {t_rows:.1f} ms vs {bev.shape[0]} rows {t_all:.1f} ms: "
+          f"{t_all / t_rows:.2f}x")
     with tempfile.TemporaryDirectory() as tmp:  # the artifact is what runs: the model saved, then exported
         model.save(Path(tmp) / "model")
         export(Path(tmp) / "model", Path(tmp) / "export")
@@ -80,7 +100,8 @@ def main() -> None:
         t_onnx, t_torch = interleaved_ms([lambda: onnx(bev, proj, cfg, frac),
                                           lambda: cost_map(model, bev, proj, cfg, frac)], 15)
         d_onnx = float(np.abs(onnx(bev, proj, cfg, frac).cost - fast.cost).max())
-    print(f"onnxruntime (bev_cost.onnx, 2 threads): {t_onnx:.1f} ms median vs torch {t_torch:.1f} ms: "
+    print(f"onnxruntime (bev_cost.onnx: every tile, 2 threads): {t_onnx:.1f} ms median vs torch (the seen box) "
+          f"{t_torch:.1f} ms: "
           f"{t_torch / t_onnx:.2f}x; max |cost difference| {d_onnx:.2e} (target <= 1e-4)")
 
 

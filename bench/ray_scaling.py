@@ -168,15 +168,27 @@ def main() -> None:
                 hashes[f"ray{w}-{r}"] = digest(t / f"ray{w}-{r}")
                 shutil.rmtree(t / f"ray{w}-{r}")
                 print(row("ray", w, str(r + 1), f"{start:.1f}", run, log_s), flush=True)
-        run = timed(long, t / "local", Local(2))
-        local = digest(t / "local")
-        print(row("local", 2, "-", "-", run, log_s))
+        # The same work on local processes, 1 and 2 at a time: how far two tasks at once can go on this machine
+        # at all (two vCPUs need not give twice one), whatever the executor.
+        # (Local(1) runs its tasks in this process, one after another.)
+        local_walls: dict[int, list[float]] = {1: [], 2: []}
+        local_hashes = []
+        for r in range(args.rounds):
+            for w in (1, 2):
+                run = timed(long, t / "local", Local(w))
+                local_walls[w].append(run[0])
+                local_hashes.append(digest(t / "local"))
+                shutil.rmtree(t / "local")
+                print(row("local", w, str(r + 1), "-", run, log_s), flush=True)
+        local = local_hashes[0]
         one, two = statistics.median(walls[1]), statistics.median(walls[2])
+        lone, ltwo = statistics.median(local_walls[1]), statistics.median(local_walls[2])
         print(f"median wall: 1 worker {one:.1f} s, 2 workers {two:.1f} s; speed-up {one / two:.2f}x (target >= 1.7)")
-        same = all(h == local for h in hashes.values())
-        print(f"bytes: every Ray run {'identical to' if same else 'DIFFERS from'} --executor local "
-              f"({len(local)} files, {_size((t / 'local').rglob('*')) / 1e6:.1f} MB of dataset from "
-              f"{_size(long) / 1e6:.1f} MB of recordings)")
+        print(f"local processes: 1 at a time {lone:.1f} s, 2 {ltwo:.1f} s; speed-up {lone / ltwo:.2f}x "
+              f"(this machine's ceiling for two at once)")
+        same = all(h == local for h in [*hashes.values(), *local_hashes])
+        print(f"bytes: every Ray and local run {'identical to' if same else 'DIFFERS from'} the first local one "
+              f"({len(local)} files from {_size(long) / 1e6:.1f} MB of recordings)")
         if fleet:
             print(f"\nfleet of {len(fleet)} x 5 s recordings ({DISTINCT} distinct walks)")
             print(HEADER)

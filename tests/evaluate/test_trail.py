@@ -47,14 +47,14 @@ def test_no_progress_for_20_s_is_an_intervention():
 def quick_trail(trained_model, known_datasets, tmp_path_factory):
     out = tmp_path_factory.mktemp("trail")
     res = run("evaluate", "--trail", "--quick", "--length-km", "0.05", "--methods", "patern-,geometric",
-              "--model", trained_model, "--known", *known_datasets, "--work", out / "work",
-              "--json", out / "trail.json", "--quiet", timeout=900)
+              "--model", trained_model, "--known", *known_datasets, "--work", out / "work", "--jobs", "2",
+              "--json", out / "trail.json", "--rrd", out / "trail.rrd", "--quiet", timeout=900)
     assert res.returncode == 0, res.stderr
-    return res, json.loads((out / "trail.json").read_text())
+    return res, json.loads((out / "trail.json").read_text()), out / "trail.rrd"
 
 
 def test_quick_trail_json_has_consistent_numbers(quick_trail):
-    res, t = quick_trail
+    res, t, _ = quick_trail
     assert "Interventions" in res.stdout and "PATERN⁻" in res.stdout and "Geometric-Only" in res.stdout
     assert t["quick"] is True and t["trail"]["length_m"] == 50.0
     assert [m["method"] for m in t["methods"]] == ["patern-", "geometric"]
@@ -68,6 +68,30 @@ def test_quick_trail_json_has_consistent_numbers(quick_trail):
     p = t["provenance"]
     assert len(p["model"]["sha256"]) == 64 and p["truth"][0] == ["dirt", "gravel", "concrete"]
     assert p["config"]["trail"]["seed"] == 0 and p["seed"] == 0
+
+
+def test_quick_trail_recording_has_the_map_each_path_and_frames_in_the_walk(quick_trail):
+    """--rrd: the trail's map and each method's path are static; the learned method's frames and cost maps come
+    every 10th step (made in the worker processes of --jobs 2), at simulated times inside its walk."""
+    from workbench.viz.rrd import read_summary
+    from workbench.viz.trail_log import FRAME_EVERY
+
+    _, t, rrd = quick_trail
+    s = read_summary(rrd)
+    e = s.entities
+    assert s.application_id == "workbench_trail" and s.blueprints >= 1
+    surfaces = [k for k in e if k.startswith("/trail/map/surface/")]
+    assert surfaces and all(e[k].static and "LineStrips2D" in e[k].archetypes for k in surfaces)
+    assert e["/trail/map/route"].static and e["/trail/map/trees"].static
+    learned, geometric = t["methods"]
+    for m in (learned, geometric):
+        assert e[f"/trail/{m['method']}/path"].static
+        robot = e[f"/trail/{m['method']}/robot"]
+        assert robot.sequence["step"] == list(range(0, m["steps"], FRAME_EVERY))
+        assert 0 <= min(robot.times["sim_time"]) and max(robot.times["sim_time"]) <= m["sim_s"] * 1e9
+    camera, cost = e["/trail/patern-/camera"], e["/trail/patern-/cost"]
+    assert "EncodedImage" in camera.archetypes and camera.rows == cost.rows == len(range(0, learned["steps"], FRAME_EVERY))
+    assert "/trail/geometric/camera" not in e  # it sees nothing
 
 
 @pytest.mark.parametrize("argv, needle", [

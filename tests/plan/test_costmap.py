@@ -55,7 +55,7 @@ def test_the_seen_box_and_the_rows_it_needs_change_no_bit(env1_frame, trained_mo
     assert np.array_equal(proj.masked(short), proj.masked(long))
     threads = torch.get_num_threads()
     try:
-        for n in (1, 2):
+        for n in sorted({1, 2, threads, max(1, threads // 2)}):  # --jobs 1, and a Local worker of --jobs 2
             torch.set_num_threads(n)
             cm = cost_map(model, env1_frame.bev, proj, cfg, frac)
             assert np.array_equal(cm.phi[valid], whole[valid])

@@ -39,7 +39,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                    help="folder for the recordings, datasets and models evaluation builds (reused when unchanged)")
     e.add_argument("--json", help="write the summary, every trial and the provenance as JSON")
     e.add_argument("--csv", help="write one row per trial as CSV")
-    e.add_argument("--rrd", help="log every trial (frames, cost maps, plans, reference) to a rerun .rrd file")
+    e.add_argument("--rrd", help="log every trial (frames, cost maps, plans, reference) to a rerun .rrd file; "
+                   "--trail: the whole trail top-down with each method's path and interventions, and frames")
     e.add_argument("--seed", type=int, default=0, help="trial seeds derive from it")
     e.add_argument("--world-seed", type=int, default=0,
                    help="the worlds' layout detail and textures (default 0); PATERN⁺ adapts in the world scored")
@@ -174,7 +175,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def _cmd_trail(args: argparse.Namespace) -> int:
     """`evaluate --trail`: every trail method on the same trail, a table, and the JSON."""
     from ..evaluate.trail_run import TRAIL_METHODS, TrailEvalConfig, evaluate_trail, format_trail, quick
-    from ..sim.trail import TrailConfig
+    from ..sim.trail import Trail, TrailConfig
 
     for opt in ("paper_tables", "ablations", "env", "lighting", "csv", "trials", "adapt_world_seed"):
         if getattr(args, opt) not in (None, False):
@@ -196,8 +197,6 @@ def _cmd_trail(args: argparse.Namespace) -> int:
             check_out(Path(path), args.force, file=True)
             if not path.endswith(suffix):
                 raise WorkbenchError(f"--{opt} needs a file name ending in {suffix}", path)
-    if args.rrd:
-        raise WorkbenchError("--rrd is not available with --trail yet")
     for p in [args.model, *args.known]:
         if not Path(p).exists():
             raise WorkbenchError("no such model or dataset", p)
@@ -212,7 +211,15 @@ def _cmd_trail(args: argparse.Namespace) -> int:
         cfg = quick(cfg, args.length_km)
     cfg.validate()
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr))
-    result = evaluate_trail(methods, args.model, args.known, Path(args.work), cfg, jobs=args.jobs, log=log)
+    every = 0
+    if args.rrd:
+        from ..viz.trail_log import FRAME_EVERY, write_trail_rrd
+
+        every = FRAME_EVERY
+    result = evaluate_trail(methods, args.model, args.known, Path(args.work), cfg, jobs=args.jobs, log=log,
+                            frames_every=every)
+    paths = {r["method"]: r.pop("_path", None) for r in result["methods"]}
+    frames = {r["method"]: r.pop("_frames", []) for r in result["methods"]}
     result["quick"] = bool(args.quick)
     print(format_trail(result, quick=args.quick), end="")
     if log is not None:
@@ -220,4 +227,7 @@ def _cmd_trail(args: argparse.Namespace) -> int:
     if args.json:
         write_text(args.json, json.dumps(result, indent=1, default=str, allow_nan=False) + "\n")
         print(f"wrote {args.json}")
+    if args.rrd:
+        size = write_trail_rrd(args.rrd, Trail(cfg.trail), result["methods"], paths, frames)
+        print(f"wrote {args.rrd} ({size / 2**20:.1f} MiB: every {every}th step's frames)")
     return 0

@@ -93,6 +93,9 @@ def _route_progress(route: np.ndarray, cum: np.ndarray, xy: np.ndarray, i_hint: 
     return float(cum[lo + k] + t[k] * (cum[lo + k + 1] - cum[lo + k])), lo + k
 
 
+_NO_TEXTURE = np.zeros((1, 1, 3), np.uint8)
+
+
 def _retarget(renderer: Renderer, world: World) -> None:
     """Point a renderer at another window of the trail: its per-pixel light maps depend on the rig alone, so only
     the texture pyramid changes (making a Renderer anew costs its noise bank every window)."""
@@ -161,12 +164,18 @@ def drive(trail: Trail, model: PaternModel | None, *, seed: int, cfg: DriveConfi
         if world is None or win is None or min(x - win[0] * T, (win[0] + 2) * T - x, y - win[1] * T,
                                                (win[1] + 2) * T - y) < cfg.window_margin_m:
             win = (int(np.floor(x / T - 0.5)), int(np.floor(y / T - 0.5)))
+            world = None  # the old window goes before the next is made: both at once would double what is held
+            if renderer is not None:
+                renderer.tex = []
             world = trail.window(*win, textured)
             if textured:
                 if renderer is None:
                     renderer = Renderer(world, rig, lighting("day"), h, np.arange(4096) * lc.control_dt, rng)
                 else:
                     _retarget(renderer, world)
+                # The renderer keeps its own (BGR) copy of the texture; the walk needs only the labels.
+                world = replace(world, texture=_NO_TEXTURE)
+                renderer.world = world
         if grid is None or np.hypot(x - (grid.origin[0] + cfg.plan_m / 2), y - (grid.origin[1] + cfg.plan_m / 2)) \
                 > cfg.recentre_m:
             grid = _regrid(grid, x, y, cfg, unknown)

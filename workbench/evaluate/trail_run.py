@@ -11,6 +11,9 @@ from dataclasses import asdict, dataclass, field, replace
 from functools import partial
 from pathlib import Path
 
+import cv2
+import numpy as np
+
 from .. import __version__
 from ..adapt.pipeline import AdaptConfig, adapt
 from ..errors import WorkbenchError
@@ -98,6 +101,42 @@ def _plus(suite: Suite, work: Path, cfg: TrailEvalConfig, log: Callable[[str], N
     return model, prov
 
 
+FRAME_SCALE = 0.5  # kept camera frames (for --rrd) at half size
+
+
+@dataclass(frozen=True)
+class TrailFrame:
+    """What a drive keeps of one step for a viewer (made in the drive's worker: small and picklable)."""
+
+    k: int  # control step
+    t: float  # simulated s
+    pose: tuple[float, float, float]
+    s: float  # along the trail, m
+    camera_jpeg: bytes | None  # the frame at FRAME_SCALE as JPEG; None for the geometric planner
+    cost: np.ndarray | None  # (R, C) float32 the cost map's tiles
+    valid: np.ndarray | None  # (R, C) bool
+
+
+class FrameKeeper:
+    """A drive's `on_step` that keeps every `every`-th step as a TrailFrame."""
+
+    def __init__(self, every: int, quality: int = 75):
+        self.every, self.quality, self.frames = every, quality, list[TrailFrame]()
+
+    def __call__(self, step: dict) -> None:
+        if step["k"] % self.every:
+            return
+        frame, cmap, data = step["frame"], step["cmap"], None
+        if frame is not None:
+            small = cv2.resize(frame, None, fx=FRAME_SCALE, fy=FRAME_SCALE, interpolation=cv2.INTER_AREA)
+            ok, buf = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, self.quality])
+            data = buf.tobytes() if ok else None
+        x, y, yaw = (float(v) for v in step["pose"])
+        self.frames.append(TrailFrame(int(step["k"]), float(step["t"]), (x, y, yaw),
+                                      float(step["s"]), data, None if cmap is None else cmap.cost.copy(),
+                                      None if cmap is None else cmap.valid.copy()))
+
+
 @dataclass
 class _Shared:
     trail_cfg: TrailConfig
@@ -105,6 +144,7 @@ class _Shared:
     models: dict[str, PaternModel]
     exports: dict[str, Path]
     seed: int
+    frames_every: int  # keep every n-th step for a viewer (0: none)
 
 
 def _drive_one(shared: _Shared, method: str) -> dict:
@@ -112,8 +152,12 @@ def _drive_one(shared: _Shared, method: str) -> dict:
     trail = Trail(shared.trail_cfg)
     model = shared.models.get(method)
     costs = OnnxCosts(shared.exports[method], threads=1) if method in shared.exports else None
-    d = drive(trail, model, seed=shared.seed, cfg=shared.drive_cfg, costs=costs)
-    return row(method, d, shared.trail_cfg.length_m)
+    keeper = FrameKeeper(shared.frames_every) if shared.frames_every > 0 else None
+    d = drive(trail, model, seed=shared.seed, cfg=shared.drive_cfg, costs=costs, on_step=keeper)
+    out = row(method, d, shared.trail_cfg.length_m)
+    if keeper is not None:
+        out["_path"], out["_frames"] = d.path, keeper.frames
+    return out
 
 
 def row(method: str, d: TrailDrive, length_m: float) -> dict:
@@ -130,8 +174,10 @@ def row(method: str, d: TrailDrive, length_m: float) -> dict:
 
 def evaluate_trail(methods: list[str], model_path: str, known: list[str], work: Path,
                    cfg: TrailEvalConfig = TrailEvalConfig(), jobs: int = 1,
-                   log: Callable[[str], None] | None = None) -> dict:
-    """Every method on the same trail; the JSON-ready result with its provenance."""
+                   log: Callable[[str], None] | None = None, frames_every: int = 0) -> dict:
+    """Every method on the same trail; the JSON-ready result with its provenance. `frames_every` > 0 keeps each
+    method's driven path and every n-th step's frame and cost map, under the rows' keys `_path` and `_frames`
+    (for a viewer; not JSON)."""
     cfg.validate()
     log = log or (lambda msg: None)
     bad = [m for m in methods if m not in TRAIL_METHODS]
@@ -155,7 +201,7 @@ def evaluate_trail(methods: list[str], model_path: str, known: list[str], work: 
             exports[m] = onnx_costs(folder, work / "exports" / f"trail-{m}").folder
     todo = [m for m in TRAIL_METHODS if m in methods]
     log(f"walking {cfg.trail.length_m / 1000:g} km of trail (seed {cfg.trail.seed}): {', '.join(todo)}")
-    shared = _Shared(cfg.trail, cfg.drive, models, exports, cfg.seed)
+    shared = _Shared(cfg.trail, cfg.drive, models, exports, cfg.seed, frames_every)
     rows: dict[int, dict] = {}
     for i, result in Local(jobs).map(_drive_one, todo, shared):
         if isinstance(result, TaskFailed):

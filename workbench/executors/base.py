@@ -74,7 +74,8 @@ def worker_threads(workers: int) -> int:
     """Threads per runtime in each of `workers` processes sharing this machine's cores."""
     import os
 
-    return max(1, len(os.sched_getaffinity(0)) // workers)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, cores // workers)
 
 
 def _call_shared(fn: Callable[..., Any], task: Any) -> Any:
@@ -106,7 +107,7 @@ class Local:
             return
         n = min(self.workers, len(tasks))
         # No task of a Local worker trains (what does would get other bits from another thread count): cost maps,
-        # plans and ingest give the same bits with 1 thread as with 2 (tests/evaluate/test_cost_backend.py).
+        # plans and ingest give the same bits with any thread count (tests/plan/test_costmap.py compares them).
         init = (_start_worker, (worker_threads(n), shared))
         # A process whose torch has run its OpenMP threads cannot fork safely (the children hang in their first
         # parallel region): such a driver's workers start from a fresh server process.

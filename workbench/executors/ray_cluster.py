@@ -24,6 +24,7 @@ QUIET = {"RAY_USAGE_STATS_ENABLED": "0"}
 # the address of the machine's network interface.
 LOOPBACK = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
 CANCEL_WAIT_S = 10.0
+WARM_S = 30.0  # the longest the workers' warm-up is waited for
 OBJECT_STORE_BYTES = 1 << 30  # shared models and small results; Ray would take 30% of memory
 
 
@@ -47,7 +48,7 @@ class RayExecutor:
         self.ray = _ray(address)
         if workers is not None and workers < 1:
             raise WorkbenchError(f"--jobs must be at least 1, not {workers}")
-        self.address, self._workers, self._started = address, workers, False
+        self.address, self._workers, self._started, self._warmed = address, workers, False, 0
 
     @property
     def workers(self) -> int:
@@ -81,6 +82,21 @@ class RayExecutor:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
         self._started = True
+        self._warmed = 0
+
+    def _warm(self, n: int) -> None:
+        """On the local instance this executor started: start n worker processes at once, each importing what
+        tasks use, before the first tasks. Ray starts workers on first use, so the first tasks would otherwise wait
+        on a process start and its imports. Best effort: whatever does not start in WARM_S is left to Ray."""
+        if not self._started or self.address is not None or n <= self._warmed:
+            return
+        remote = self.ray.remote(num_cpus=1, max_retries=0)(_warm_up)
+        refs = [remote.remote(n) for _ in range(n)]
+        try:
+            self.ray.wait(refs, num_returns=len(refs), timeout=WARM_S)
+        except Exception:  # noqa: BLE001 - a warm-up is never worth failing the command over
+            pass
+        self._warmed = n
 
     def close(self) -> None:
         """Stop the Ray instance this executor started, or leave the cluster it connected to."""
@@ -101,6 +117,7 @@ class RayExecutor:
             return
         self._connect()
         ray = self.ray
+        self._warm(min(len(tasks), max(1, int(ray.cluster_resources().get("CPU", 1)))))
         remote = ray.remote(num_cpus=1, max_retries=0)(_run)
         fn_ref = ray.put(fn)
         box = None if shared is None else (ray.put(shared),)  # in a tuple: handed to the task unresolved
@@ -147,6 +164,15 @@ def _reachable(address: str) -> None:
         socket.create_connection((host.strip("[]"), int(port)), timeout=5).close()
     except OSError as e:
         raise WorkbenchError(f"no Ray cluster at --address {address}: {e.strerror or e}") from None
+
+
+def _warm_up(n: int) -> None:
+    """In a new worker: the imports of a task, then a short wait so that n of these run on n workers at once."""
+    import time
+
+    import workbench.ingest.fleet  # noqa: F401  (numpy, cv2, the recording readers: not torch, which ingest never needs)
+
+    time.sleep(0.2 if n > 1 else 0.0)
 
 
 def _first_line(e: BaseException) -> str:

@@ -259,9 +259,9 @@ class Trail:
         """The 2 x 2 tiles from (i0, j0) as one World (labels, texture if `textured`, the trees in it)."""
         cfg = self.cfg
         tiles = [[self.tiles.get(i0 + a, j0 + b, textured) for a in (0, 1)] for b in (0, 1)]
-        labels = np.vstack([np.hstack([t[0] for t in row]) for row in tiles])
+        labels = _mosaic([[t[0] for t in row] for row in tiles])
         if textured:
-            texture = np.vstack([np.hstack([t[1] for t in row]) for row in tiles])
+            texture = _mosaic([[t[1] for t in row] for row in tiles])
         else:
             texture = np.zeros((1, 1, 3), np.uint8)  # nothing renders from a label-only window
         x0, y0 = i0 * cfg.tile_m, j0 * cfg.tile_m
@@ -311,6 +311,16 @@ class TileCache:
 
     def __len__(self) -> int:
         return len(self._tiles)
+
+
+def _mosaic(rows: list[list[np.ndarray]]) -> np.ndarray:
+    """Equal tiles laid out row by row in one array, filled in place (stacking would copy each row twice)."""
+    th, tw = rows[0][0].shape[:2]
+    out = np.empty((th * len(rows), tw * len(rows[0]), *rows[0][0].shape[2:]), rows[0][0].dtype)
+    for r, row in enumerate(rows):
+        for c, tile in enumerate(row):
+            out[r * th:(r + 1) * th, c * tw:(c + 1) * tw] = tile
+    return out
 
 
 def _wraps(start: int, length: int, period: int) -> list[tuple[int, int, int]]:

@@ -14,7 +14,7 @@ from ..models.meta import ClusterReport
 TERRAIN = {
     "concrete": (160, 160, 170), "grass": (60, 170, 60), "marble_rocks": (235, 200, 215),
     "pebble_pavement": (200, 150, 90), "bush": (20, 100, 40), "mud": (120, 80, 40), "dirt": (150, 110, 70),
-    "gravel": (130, 130, 110),
+    "gravel": (130, 130, 110), "mulch": (150, 75, 40),
 }
 UNLABELED = (90, 90, 90)
 NO_MATCH = (230, 0, 230)  # a novel cluster no known terrain feels like: needs an operator's label

@@ -104,13 +104,15 @@ class TrialRecorder:
         """A tab per world: the map with every trial, and each method's camera and BEV + cost."""
         tabs = []
         for env, methods in self.keys.items():
-            per = [rrb.Vertical(rrb.Spatial2DView(name=f"{m} camera", origin="/",
-                                                  contents=[f"+ /eval/{env}/{m}/*/camera"]),
-                                rrb.Spatial2DView(name=f"{m} BEV + cost", origin="/",
-                                                  contents=[f"+ /eval/{env}/{m}/*/bev/**"]))
-                   for m in methods]
-            world = rrb.Spatial2DView(name=f"{env} world (top-down)", origin="/",
-                                      contents=[f"+ /eval/{env}/world/**", f"+ /eval/{env}/*/*/world/**"])
+            # Every trial named: a `*` inside a query matches nothing in rerun 0.41 (only a trailing /** does).
+            per = [rrb.Vertical(rrb.Spatial2DView(name=f"{m} camera", origin="/", contents=[
+                                    f"+ /eval/{env}/{m}/trial_{k}/camera" for k in sorted(trials)]),
+                                rrb.Spatial2DView(name=f"{m} BEV + cost", origin="/", contents=[
+                                    f"+ /eval/{env}/{m}/trial_{k}/bev/**" for k in sorted(trials)]))
+                   for m, trials in methods.items()]
+            world = rrb.Spatial2DView(name=f"{env} world (top-down)", origin="/", contents=[
+                f"+ /eval/{env}/world/**", *(f"+ /eval/{env}/{m}/trial_{k}/world/**" for m, trials in methods.items()
+                                            for k in sorted(trials))])
             tabs.append(rrb.Horizontal(world, *per, column_shares=[2] + [1] * len(per), name=env))
         return rrb.Blueprint(rrb.Tabs(*tabs) if tabs else rrb.Spatial2DView(origin="/eval"),
                              rrb.TimePanel(timeline="sim_time"))
