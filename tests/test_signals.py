@@ -29,9 +29,9 @@ def test_sigterm_during_simulate_leaves_nothing(tmp_path):
 
 
 # Four shards of 3+ s each on two workers: a command that waited for its workers (the queued shards too) would
-# take 6+ s to stop; one that stops them takes well under a second.
+# take at least one more shard's time to stop; one that stops them takes well under a second.
 LONG_S = 40.0
-STOPPED_WITHIN_S = 5.0  # one that awaited its workers takes 6+ s (above); 2.5 s flaked beside a second worker
+STOPPED_WITHIN_S = 5.0  # on an idle machine; 2.5 s flaked beside a second worker
 
 
 def _children(pid: int) -> list[int]:
@@ -68,9 +68,22 @@ def _ingest_with_two_workers(tmp_path, logs):
     return proc, _children(proc.pid)
 
 
+def _one_shard_s(log: Path, folder: Path) -> float:
+    """How long one of these shards takes to make here and now (in this process, no interpreter start)."""
+    from workbench.cli import main
+
+    t0 = time.monotonic()
+    assert main(["ingest", str(log), "--terrain", "concrete", "--out", str(folder / "one"), "--quiet"]) == 0
+    return time.monotonic() - t0
+
+
 @pytest.mark.parametrize("how", ["sigterm", "ctrl-c"])
-def test_stopping_a_parallel_ingest_stops_its_workers(tmp_path, make_recording, how):
+def test_stopping_a_parallel_ingest_stops_its_workers(tmp_path_factory, make_recording, how):
     logs = [make_recording("concrete", duration=LONG_S, seed=s) for s in (1, 2)] * 2
+    # Stopping must take less than one shard (what waiting for the queued ones would add at the least), measured
+    # under the machine's load of the moment: beside CI's second worker a stop once took 14.5 s against 5 s.
+    limit = max(STOPPED_WITHIN_S, _one_shard_s(logs[0], tmp_path_factory.mktemp("baseline")))
+    tmp_path = tmp_path_factory.mktemp("stopped")
     proc, workers = _ingest_with_two_workers(tmp_path, logs)
     t0 = time.monotonic()
     if how == "sigterm":
@@ -78,7 +91,8 @@ def test_stopping_a_parallel_ingest_stops_its_workers(tmp_path, make_recording, 
     else:  # a terminal sends SIGINT to the whole foreground process group, workers included
         os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - t0 < STOPPED_WITHIN_S, "the command waited for its workers' shards"
+    took = time.monotonic() - t0
+    assert took < limit, f"the command waited for its workers' shards: {took:.1f} s, one shard {limit:.1f} s"
     code, word = (128 + signal.SIGTERM, "terminated") if how == "sigterm" else (130, "interrupted")
     assert proc.returncode == code, err
     assert err.strip().splitlines() == [f"workbench ingest: {word}"], err  # no worker tracebacks

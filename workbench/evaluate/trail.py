@@ -177,7 +177,7 @@ def drive(trail: Trail, model: PaternModel | None, *, seed: int, cfg: DriveConfi
                 # The renderer keeps its own (BGR) copy of the texture; the walk needs only the labels.
                 world = replace(world, texture=_NO_TEXTURE)
                 renderer.world = world
-            heap.trim()  # the old window's arrays, freed: without this the heap kept ~0.3 GB of them per walk
+            heap.trim()  # the old window's arrays, freed: glibc kept ~0.5 GB of them per walk (README: the trail)
         if grid is None or np.hypot(x - (grid.origin[0] + cfg.plan_m / 2), y - (grid.origin[1] + cfg.plan_m / 2)) \
                 > cfg.recentre_m:
             grid = _regrid(grid, x, y, cfg, unknown)
