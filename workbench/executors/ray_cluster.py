@@ -170,7 +170,12 @@ def _warm_up(n: int) -> None:
     """In a new worker: the imports of a task, then a short wait so that n of these run on n workers at once."""
     import time
 
-    import workbench.ingest.fleet  # noqa: F401  (numpy, cv2, the recording readers: not torch, which ingest never needs)
+    # What a task's first import would load (not torch, which ingest never needs); not the workbench's own
+    # modules, which import the executors.
+    import cv2  # noqa: F401
+    import mcap.reader  # noqa: F401
+    import numpy  # noqa: F401
+    import pyarrow.parquet  # noqa: F401
 
     time.sleep(0.2 if n > 1 else 0.0)
 
