@@ -111,7 +111,6 @@ class TrailFrame:
     k: int  # control step
     t: float  # simulated s
     pose: tuple[float, float, float]
-    s: float  # along the trail, m
     camera_jpeg: bytes | None  # the frame at FRAME_SCALE as JPEG; None for the geometric planner
     cost: np.ndarray | None  # (R, C) float32 the cost map's tiles
     valid: np.ndarray | None  # (R, C) bool
@@ -132,8 +131,8 @@ class FrameKeeper:
             ok, buf = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, self.quality])
             data = buf.tobytes() if ok else None
         x, y, yaw = (float(v) for v in step["pose"])
-        self.frames.append(TrailFrame(int(step["k"]), float(step["t"]), (x, y, yaw),
-                                      float(step["s"]), data, None if cmap is None else cmap.cost.copy(),
+        self.frames.append(TrailFrame(int(step["k"]), float(step["t"]), (x, y, yaw), data,
+                                      None if cmap is None else cmap.cost.copy(),
                                       None if cmap is None else cmap.valid.copy()))
 
 

@@ -3,6 +3,7 @@ local worker processes."""
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, wait
@@ -59,8 +60,6 @@ _SHARED: list[Any] = []  # in a Local worker process: the map's `shared`, receiv
 def _start_worker(threads: int, shared: Any) -> None:
     """In a Local worker as it starts: its share of the cores for every runtime (the workers together fill the
     machine instead of each taking all of it), and the map's `shared`."""
-    import os
-
     import cv2
 
     os.environ["OMP_NUM_THREADS"] = str(threads)  # for a torch imported later
@@ -72,8 +71,6 @@ def _start_worker(threads: int, shared: Any) -> None:
 
 def worker_threads(workers: int) -> int:
     """Threads per runtime in each of `workers` processes sharing this machine's cores."""
-    import os
-
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     return max(1, cores // workers)
 

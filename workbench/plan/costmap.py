@@ -83,7 +83,8 @@ def _fully_convolutional(model: PaternModel, cfg: CostMapConfig) -> int | None:
 
 def seen_box(frac: np.ndarray, cfg: CostMapConfig) -> tuple[slice, slice]:
     """Tile rows and columns of the smallest box holding every valid tile (empty if none is)."""
-    rows, cols = np.nonzero((frac >= cfg.min_valid).any(1))[0], np.nonzero((frac >= cfg.min_valid).any(0))[0]
+    valid = frac >= cfg.min_valid
+    rows, cols = np.nonzero(valid.any(1))[0], np.nonzero(valid.any(0))[0]
     if rows.size == 0:
         return slice(0, 0), slice(0, 0)
     return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
