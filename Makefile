@@ -11,8 +11,12 @@ setup: $(STAMP)
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
-	# --no-compile: bytecode is written as each module is first imported, not for all of torch and ray up front
 	$(BIN)/pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e '.[test]'
+	# Bytecode for the whole environment, on every core (pip's own pass runs on one): where PYTHONDONTWRITEBYTECODE
+	# is set (as on CI's machines) no import writes any, and every command's interpreter compiled torch anew
+	# (`import torch` 7.7 s against 3.6 s). A file for another Python (torch ships one for 3.12) fails to compile
+	# and is never imported: compileall's status is not the setup's.
+	$(BIN)/python -m compileall -qq -j 0 $(VENV)/lib > /dev/null || true
 	touch $(STAMP)
 
 demo: $(STAMP)

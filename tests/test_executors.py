@@ -97,6 +97,30 @@ def test_local_workers_share_the_cores_rather_than_each_taking_all():
     assert worker_threads(1) == cores and worker_threads(3 * cores) == 1
 
 
+# In a fresh interpreter (no torch: Local forks), after OpenCV's thread pool has run in the parent. A forked
+# worker's own cv2.setNumThreads then waited forever (the pool's condition variables expect the parent's threads).
+FORK_AFTER_OPENCV = """
+import os, cv2, numpy as np
+from workbench.executors import Local
+def seen(_):
+    return cv2.getNumThreads(), os.getpid()
+cv2.GaussianBlur(np.zeros((1500, 1500, 3), np.uint8), (9, 9), 0)
+before = cv2.getNumThreads()
+out = dict(Local(2).map(seen, [0, 1, 2, 3]))
+print(sorted({t for t, _ in out.values()}), len({p for _, p in out.values()}), before == cv2.getNumThreads())
+"""
+
+
+def test_workers_fork_safely_after_opencv_ran_its_threads():
+    import subprocess
+
+    cores = len(os.sched_getaffinity(0))
+    res = subprocess.run([sys.executable, "-c", FORK_AFTER_OPENCV], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    threads, workers, restored = res.stdout.split("]")[0] + "]", *res.stdout.split("]")[1].split()
+    assert threads == f"[{max(1, cores // 2)}]" and int(workers) >= 1 and restored == "True"
+
+
 def test_executor_mistakes_are_one_line_errors():
     with pytest.raises(WorkbenchError, match="unknown executor 'dask'"):
         make_executor("dask")

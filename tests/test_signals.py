@@ -90,9 +90,15 @@ def test_stopping_a_parallel_ingest_stops_its_workers(tmp_path_factory, make_rec
         proc.send_signal(signal.SIGTERM)
     else:  # a terminal sends SIGINT to the whole foreground process group, workers included
         os.killpg(proc.pid, signal.SIGINT)
+    gone = None  # when the workers had ended: told apart from the command's own exit if this is slow
+    while proc.poll() is None and time.monotonic() - t0 < 60:
+        if gone is None and not any(_running(pid) for pid in workers):
+            gone = time.monotonic() - t0
+        time.sleep(0.01)
     _, err = proc.communicate(timeout=60)
     took = time.monotonic() - t0
-    assert took < limit, f"the command waited for its workers' shards: {took:.1f} s, one shard {limit:.1f} s"
+    assert took < limit, (f"the command waited for its workers' shards: {took:.1f} s (its workers ended after "
+                          f"{'?' if gone is None else f'{gone:.1f}'} s), one shard {limit:.1f} s; stderr: {err!r}")
     code, word = (128 + signal.SIGTERM, "terminated") if how == "sigterm" else (130, "interrupted")
     assert proc.returncode == code, err
     assert err.strip().splitlines() == [f"workbench ingest: {word}"], err  # no worker tracebacks

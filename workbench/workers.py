@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import multiprocessing
 import signal
+import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
@@ -38,6 +39,9 @@ def process_pool(jobs: int, init: tuple[Callable[..., Any], tuple] | None = None
     pool.shutdown(wait=True)
 
 
+STOP_S = 2.0  # how long terminated workers have to end before they are killed
+
+
 def _stop(pool: ProcessPoolExecutor) -> None:
     # ProcessPoolExecutor can only wait for running tasks (terminate_workers() arrives in Python 3.14): a
     # shard of a long log would keep a worker busy for minutes after the command said it stopped.
@@ -45,7 +49,14 @@ def _stop(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
     for p in processes:
         p.terminate()
+    # All at once against one deadline, each asked whether it has ended (waitpid), then killed: they were joined
+    # one by one with 10 s each, and a CI run's Ctrl-C once took 22.7 s to return (two such waits fit that; the
+    # cause was not reproduced here).
+    deadline = time.monotonic() + STOP_S
+    while any(p.is_alive() for p in processes) and time.monotonic() < deadline:
+        time.sleep(0.01)
     for p in processes:
-        p.join(timeout=10)
         if p.is_alive():
             p.kill()
+    for p in processes:
+        p.join(timeout=STOP_S)

@@ -7,6 +7,7 @@ import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, wait
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from typing import Any, Protocol
@@ -57,13 +58,15 @@ class _Failure:
 _SHARED: list[Any] = []  # in a Local worker process: the map's `shared`, received once when the worker starts
 
 
-def _start_worker(threads: int, shared: Any) -> None:
+def _start_worker(threads: int, shared: Any, fresh: bool) -> None:
     """In a Local worker as it starts: its share of the cores for every runtime (the workers together fill the
-    machine instead of each taking all of it), and the map's `shared`."""
-    import cv2
-
+    machine instead of each taking all of it), and the map's `shared`. A forked (not `fresh`) worker has its
+    OpenCV share from the parent (`_cv2_threads`)."""
     os.environ["OMP_NUM_THREADS"] = str(threads)  # for a torch imported later
-    cv2.setNumThreads(threads)
+    if fresh:
+        import cv2
+
+        cv2.setNumThreads(threads)
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(threads)
     _SHARED[:] = [shared]
@@ -105,18 +108,38 @@ class Local:
         n = min(self.workers, len(tasks))
         # No task of a Local worker trains (what does would get other bits from another thread count): cost maps,
         # plans and ingest give the same bits with any thread count (tests/plan/test_costmap.py compares them).
-        init = (_start_worker, (worker_threads(n), shared))
+        threads = worker_threads(n)
         # A process whose torch has run its OpenMP threads cannot fork safely (the children hang in their first
         # parallel region): such a driver's workers start from a fresh server process.
         start = "forkserver" if "torch" in sys.modules else None
+        init = (_start_worker, (threads, shared, start is not None))
         with process_pool(n, init, start) as pool:
             call = _call if shared is None else _call_shared
-            pending = {pool.submit(call, fn, task): i for i, task in enumerate(tasks)}
+            with _cv2_threads(threads if start is None else None):  # the forks happen at the first submit
+                pending = {pool.submit(call, fn, task): i for i, task in enumerate(tasks)}
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for f in sorted(done, key=pending.__getitem__):
                     i = pending.pop(f)
                     yield i, _result(i, f.result())
+
+
+@contextmanager
+def _cv2_threads(threads: int | None) -> Iterator[None]:
+    """OpenCV's thread count for the workers forked inside the block, set in this process and put back after. A
+    forked child must not set its own: after this process has run OpenCV's thread pool, the child's
+    cv2.setNumThreads waits forever on the pool's condition variables, whose waiting threads it has not got."""
+    if threads is None:
+        yield
+        return
+    import cv2
+
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(threads)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(before)
 
 
 def _result(i: int, value: Any) -> Any:
