@@ -56,9 +56,16 @@ def _running(pid: int) -> bool:
 
 def _ingest_with_two_workers(tmp_path, logs):
     out = tmp_path / "DS"
-    proc = subprocess.Popen([sys.executable, "-m", "workbench", "ingest", *map(str, logs), "--terrain", "concrete",
-                             "--out", str(out), "--jobs", "2", "--quiet"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # As from a terminal: SIGINT at its default in the command. A test run started in the background of a
+    # non-interactive shell (`.ci/run &`) has SIGINT ignored, which a child inherits (and Python keeps): Ctrl-C
+    # would then rightly do nothing, and the ingest ran on to its end. Handled here, the child starts at SIG_DFL.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "workbench", "ingest", *map(str, logs), "--terrain",
+                                 "concrete", "--out", str(out), "--jobs", "2", "--quiet"], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, start_new_session=True)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     deadline = time.monotonic() + 120
     while len(_children(proc.pid)) < 2 or not any(p.name.startswith(".DS.incomplete") for p in tmp_path.iterdir()):
         assert proc.poll() is None, proc.communicate()

@@ -49,9 +49,8 @@ def _stop(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
     for p in processes:
         p.terminate()
-    # All at once against one deadline, each asked whether it has ended (waitpid), then killed: they were joined
-    # one by one with 10 s each, and a CI run's Ctrl-C once took 22.7 s to return (two such waits fit that; the
-    # cause was not reproduced here).
+    # All at once against one deadline, each asked whether it has ended (waitpid), then killed: not joined one by
+    # one with a timeout each, which waits on a pipe and could add that timeout per worker.
     deadline = time.monotonic() + STOP_S
     while any(p.is_alive() for p in processes) and time.monotonic() < deadline:
         time.sleep(0.01)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.cli_helpers import one_line_error, run
+from tests.cli_helpers import invoke, one_line_error, run
 from workbench.cli import main
 from workbench.datasets import load
 from workbench.ros.reader import MCAP_MAGIC, open_recording
@@ -269,7 +269,8 @@ def test_bad_input_is_a_one_line_error_and_leaves_nothing(case, src, work, tmp_p
     out_parent = tmp_path / "out"
     out_parent.mkdir()
     (out_parent / "unrelated.txt").write_text("was here")
-    res = run("ingest", *argv, "--out", out_parent / "ds", "--quiet")
+    res = invoke("ingest", *argv, "--out", out_parent / "ds", "--quiet")  # in this process: the module's real
+    # processes are the other error tests' (`run`)
     one_line_error(res, *fragments)
     assert sorted(os.listdir(out_parent)) == ["unrelated.txt"], "no partial dataset, no temporary folders"
 

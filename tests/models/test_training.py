@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from safetensors.numpy import load_file
 
-from tests.cli_helpers import one_line_error, run
+from tests.cli_helpers import invoke, one_line_error, run
 from workbench.cli import main
 from workbench.datasets import load as load_dataset
 from workbench.models import load
@@ -109,7 +109,7 @@ def test_bad_preferences(known_datasets, tmp_path, prefs, fragment):
     p = tmp_path / "bad.toml"
     p.write_text(prefs + "\n")
     out = tmp_path / "m"
-    one_line_error(run("train", *map(str, known_datasets), "--preferences", str(p), "--out", str(out)), "bad.toml",
+    one_line_error(invoke("train", *map(str, known_datasets), "--preferences", str(p), "--out", str(out)), "bad.toml",
                    fragment)
     assert not out.exists() and not [x for x in tmp_path.iterdir() if x.name.startswith(".")]
 
@@ -120,7 +120,7 @@ def test_bad_data(known_datasets, prefs_file, tmp_path, trained_model):
     root = Path(__file__).resolve().parents[2] / "recordings"
     unlabeled = tmp_path / "unlabeled"
     assert main(["ingest", str(root / "mud_day.mcap"), "--out", str(unlabeled), "--quiet"]) == 0
-    one_line_error(run("train", str(unlabeled), "--preferences", str(prefs_file), "--out", str(tmp_path / "m")),
+    one_line_error(invoke("train", str(unlabeled), "--preferences", str(prefs_file), "--out", str(tmp_path / "m")),
                    "no labeled samples")
     # Another feature schema: a dataset ingested with other PSD bands cannot join the others.
     cfg = tmp_path / "bands.toml"
@@ -128,9 +128,9 @@ def test_bad_data(known_datasets, prefs_file, tmp_path, trained_model):
     other = tmp_path / "other"
     assert main(["ingest", str(root / "concrete_day.mcap"), "--terrain", "concrete", "--topics", str(cfg),
                  "--out", str(other), "--quiet"]) == 0
-    one_line_error(run("train", str(other), *map(str, known_datasets[1:]), "--preferences", str(prefs_file),
+    one_line_error(invoke("train", str(other), *map(str, known_datasets[1:]), "--preferences", str(prefs_file),
                        "--out", str(tmp_path / "m")), "feature")
-    one_line_error(run("train", *map(str, known_datasets), "--preferences", str(prefs_file), "--out",
+    one_line_error(invoke("train", *map(str, known_datasets), "--preferences", str(prefs_file), "--out",
                        str(trained_model)), "exists", "--force")
     one_line_error(run("train", str(tmp_path / "nope"), "--preferences", str(prefs_file), "--out",
                        str(tmp_path / "m")), "nope")
