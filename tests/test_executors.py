@@ -3,6 +3,7 @@ others' results, a bug raised, shared data sent to each worker once, and --execu
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 
@@ -100,14 +101,15 @@ def test_local_workers_share_the_cores_rather_than_each_taking_all():
 # In a fresh interpreter (no torch: Local forks), after OpenCV's thread pool has run in the parent. A forked
 # worker's own cv2.setNumThreads then waited forever (the pool's condition variables expect the parent's threads).
 FORK_AFTER_OPENCV = """
-import os, cv2, numpy as np
+import json, os, cv2, numpy as np
 from workbench.executors import Local
 def seen(_):
     return cv2.getNumThreads(), os.getpid()
 cv2.GaussianBlur(np.zeros((1500, 1500, 3), np.uint8), (9, 9), 0)
 before = cv2.getNumThreads()
 out = dict(Local(2).map(seen, [0, 1, 2, 3]))
-print(sorted({t for t, _ in out.values()}), len({p for _, p in out.values()}), before == cv2.getNumThreads())
+threads, workers = sorted({t for t, _ in out.values()}), len({p for _, p in out.values()})
+print(json.dumps([threads, workers, before == cv2.getNumThreads()]))
 """
 
 
@@ -117,8 +119,8 @@ def test_workers_fork_safely_after_opencv_ran_its_threads():
     cores = len(os.sched_getaffinity(0))
     res = subprocess.run([sys.executable, "-c", FORK_AFTER_OPENCV], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    threads, workers, restored = res.stdout.split("]")[0] + "]", *res.stdout.split("]")[1].split()
-    assert threads == f"[{max(1, cores // 2)}]" and int(workers) >= 1 and restored == "True"
+    threads, workers, restored = json.loads(res.stdout)
+    assert threads == [max(1, cores // 2)] and workers >= 1 and restored
 
 
 def test_executor_mistakes_are_one_line_errors():
