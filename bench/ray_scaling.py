@@ -21,7 +21,7 @@ from workbench.errors import WorkbenchError
 from workbench.executors import Local
 from workbench.executors.ray_cluster import RayExecutor
 from workbench.ingest.config import IngestConfig
-from workbench.ingest.fleet import ingest
+from workbench.ingest.fleet import ingest, ingest_shard
 from workbench.ingest.pipeline import Labels, ingest_recording
 from workbench.sim.simulate import SimConfig, simulate
 
@@ -111,10 +111,11 @@ def timed(paths: list[Path], out: Path, executor) -> tuple[float, float, float]:
 
 
 def on_ray(workers: int, paths: list[Path], out: Path) -> tuple[float, tuple[float, float, float]]:
-    """(start-up s, timed(...)) on a fresh local Ray instance of `workers` CPUs."""
+    """(start-up s, timed(...)) on a fresh local Ray instance of `workers` CPUs. Start-up is the instance and its
+    workers, each having imported ingest's modules (`RayExecutor.warm`), as a cluster's would be running."""
     t0 = time.perf_counter()
     with RayExecutor(workers=workers) as ray:
-        ray.connect()
+        ray.warm(ingest_shard, min(workers, len(paths)))
         start = time.perf_counter() - t0
         return start, timed(paths, out, ray)
 
@@ -160,11 +161,13 @@ def main() -> None:
         print(f"\ningest of {len(long)} x 60 s recordings ({log_s:.0f} log s)")
         print(HEADER)
         walls: dict[int, list[float]] = {1: [], 2: []}
+        whole: dict[int, list[float]] = {1: [], 2: []}  # start-up and ingest: what one command would take
         hashes = {}
         for r in range(args.rounds):
             for w in (1, 2):
                 start, run = on_ray(w, long, t / f"ray{w}-{r}")
                 walls[w].append(run[0])
+                whole[w].append(start + run[0])
                 hashes[f"ray{w}-{r}"] = digest(t / f"ray{w}-{r}")
                 shutil.rmtree(t / f"ray{w}-{r}")
                 print(row("ray", w, str(r + 1), f"{start:.1f}", run, log_s), flush=True)
@@ -184,6 +187,9 @@ def main() -> None:
         one, two = statistics.median(walls[1]), statistics.median(walls[2])
         lone, ltwo = statistics.median(local_walls[1]), statistics.median(local_walls[2])
         print(f"median wall: 1 worker {one:.1f} s, 2 workers {two:.1f} s; speed-up {one / two:.2f}x (target >= 1.7)")
+        w1, w2 = statistics.median(whole[1]), statistics.median(whole[2])
+        print(f"with each instance's start-up (a whole command that starts its own): 1 worker {w1:.1f} s, "
+              f"2 workers {w2:.1f} s; speed-up {w1 / w2:.2f}x")
         print(f"local processes: 1 at a time {lone:.1f} s, 2 {ltwo:.1f} s; speed-up {lone / ltwo:.2f}x "
               f"(this machine's ceiling for two at once)")
         same = all(h == local for h in [*hashes.values(), *local_hashes])

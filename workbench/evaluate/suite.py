@@ -127,14 +127,14 @@ class Suite:
     def _rca(self) -> PaternModel:
         data = self.known + self._walks()
         cfg = RcaConfig(seed=self.cfg.seed)
-        return self._cached("rca", {"data": data, "rca": asdict(cfg)},
+        return self.cached("rca", {"data": data, "rca": asdict(cfg)},
                             lambda: train_rca_from_datasets([str(d) for d in data], cfg))
 
     def _supervised(self) -> PaternModel:
         data = [str(d) for d in self.known + self._walks()]
         prefs = self.truth.restricted(self.known_terrains | world_terrains())  # the walks cover the rest
         cfg = replace(config_of(self.base.meta), seed=self.cfg.seed)
-        return self._cached("fully_supervised", {"data": data, "prefs": prefs.to_json()},
+        return self.cached("fully_supervised", {"data": data, "prefs": prefs.to_json()},
                             lambda: train_from_datasets(data, prefs, "operator truth (evaluate)", seed=self.cfg.seed,
                                                         config=cfg))
 
@@ -142,7 +142,7 @@ class Suite:
         """PATERN⁻ retrained on the known data exactly as the user's model, but without f_pro's input jitter."""
         cfg = replace(config_of(self.base.meta), feature_noise=0.0)
         known = [str(k) for k in self.known]
-        self._cached("patern-_no_jitter", {"training": asdict(cfg)},
+        self.cached("patern-_no_jitter", {"training": asdict(cfg)},
                      lambda: train_from_datasets(known, self.base.preferences, "the PATERN⁻ model's ranking",
                                                  seed=cfg.seed, config=cfg))
         return str(self.work / "models" / "patern-_no_jitter")
@@ -176,7 +176,7 @@ class Suite:
                 return load(base_path)
             return plus
 
-        model = self._cached(name, {"sources": [sha256(s) for s in sources], "heldout": heldout,
+        model = self.cached(name, {"sources": [sha256(s) for s in sources], "heldout": heldout,
                                     "adapt": asdict(cfg), "no_jitter": no_jitter}, build)
         try:
             report = from_json(AdaptReport, json.loads(report_path.read_text()))
@@ -230,10 +230,10 @@ class Suite:
 
     def _labeled_walk(self, folder: Path, terrain: str, light: str, duration: float, seed: int) -> Path:
         rec = folder / f"{terrain}-{light}-{seed}.mcap"
-        self._once(rec, {"walk": terrain, "lighting": light, "s": duration, "seed": seed},
+        self.once(rec, {"walk": terrain, "lighting": light, "s": duration, "seed": seed},
                    lambda: simulate(SimConfig(terrain, duration=duration, seed=seed, lighting=light), rec))
         ds = folder / f"{terrain}-{light}-{seed}"
-        self._once(ds, {"walk": terrain, "rec": sha256(rec)},
+        self.once(ds, {"walk": terrain, "rec": sha256(rec)},
                    lambda: ingest([rec], ds, ingest_config_of(self.base), Labels(terrain=terrain), force=True))
         return ds
 
@@ -247,7 +247,7 @@ class Suite:
         seed = int(np.random.SeedSequence([self.cfg.seed, 7919, env, j]).generate_state(1)[0])
         rec = self.work / "deployments" / f"env{world.key}-world{world.world_seed}-{j}.mcap"
         meta = rec.with_suffix(".json")
-        self._once(rec, {"deployment": world.key, "world_seed": world.world_seed, "j": j, "seed": seed,
+        self.once(rec, {"deployment": world.key, "world_seed": world.world_seed, "j": j, "seed": seed,
                          "start": world.start, "loop": asdict(self.loop)},
                    lambda: write_text(meta, json.dumps(deploy(world, self.base, seed, self.loop, rec).to_json(),
                                                          indent=1) + "\n"))
@@ -257,18 +257,32 @@ class Suite:
     def _key(self, extra: dict) -> str:
         return json.dumps({**self.inputs, **extra}, sort_keys=True, default=str)
 
-    def _once(self, path: Path, extra: dict, make: Callable[[], object]) -> None:
-        stamp = path.with_name(f".{path.name}.key")
-        key = self._key(extra)
-        if path.exists() and stamp.is_file() and stamp.read_text() == key:
+    def is_current(self, path: Path, extra: dict) -> bool:
+        """Whether `path` exists and was made from this suite's inputs and `extra` (the key beside it says so)."""
+        stamp = _stamp(path)
+        return path.exists() and stamp.is_file() and stamp.read_text() == self._key(extra)
+
+    def mark(self, path: Path, extra: dict) -> None:
+        """Record that `path`, just made, was made from this suite's inputs and `extra`."""
+        write_text(_stamp(path), self._key(extra))
+
+    def once(self, path: Path, extra: dict, make: Callable[[], object]) -> None:
+        """Make `path` with `make` unless it is current (a file or a folder; a stale folder is removed first)."""
+        if self.is_current(path, extra):
             return
         path.parent.mkdir(parents=True, exist_ok=True)
         if path.is_dir():
             shutil.rmtree(path)
         make()
-        write_text(stamp, key)
+        self.mark(path, extra)
 
-    def _cached(self, name: str, extra: dict, make: Callable[[], PaternModel]) -> PaternModel:
+    def cached(self, name: str, extra: dict, make: Callable[[], PaternModel]) -> PaternModel:
+        """The model `name` in the work folder, built by `make` unless it is current."""
         path = self.work / "models" / name
-        self._once(path, extra, lambda: self.log(f"building the {name} model") or make().save(path, force=True))
+        self.once(path, extra, lambda: self.log(f"building the {name} model") or make().save(path, force=True))
         return load(path)
+
+
+def _stamp(path: Path) -> Path:
+    """The key file beside a cached file or folder."""
+    return path.with_name(f".{path.name}.key")

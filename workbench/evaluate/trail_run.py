@@ -8,7 +8,6 @@ import platform
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
-from functools import partial
 from pathlib import Path
 
 import cv2
@@ -66,15 +65,31 @@ def quick(cfg: TrailEvalConfig, length_km: float | None = None) -> TrailEvalConf
     return replace(cfg, trail=replace(cfg.trail, length_m=km * 1000.0), adapt_s=QUICK_ADAPT_S)
 
 
-def _plus(suite: Suite, work: Path, cfg: TrailEvalConfig, log: Callable[[str], None]) -> tuple[PaternModel, dict]:
-    """PATERN⁺ for the trail: PATERN⁻ adapted on unlabeled walks over each adaptation terrain, cached in `work`."""
-    recs = []
+def _simulate_walk(job: tuple[SimConfig, str]) -> None:
+    simulate(job[0], Path(job[1]))
+
+
+def _plus(suite: Suite, work: Path, cfg: TrailEvalConfig, jobs: int,
+          log: Callable[[str], None]) -> tuple[PaternModel, dict]:
+    """PATERN⁺ for the trail: PATERN⁻ adapted on unlabeled walks over each adaptation terrain, cached in `work`
+    (the walks simulated `jobs` at a time)."""
+    walks = []
     for i, terrain in enumerate(cfg.adapt_terrains):
         rec = work / "trail" / f"{terrain}-unlabeled-{cfg.seed}-{cfg.adapt_s:g}s.mcap"
         seed = cfg.seed + 9000 + i
-        suite._once(rec, {"trail_walk": terrain, "s": cfg.adapt_s, "seed": seed},
-                    partial(simulate, SimConfig(terrain, duration=cfg.adapt_s, seed=seed), rec))
-        recs.append(rec)
+        walks.append((rec, {"trail_walk": terrain, "s": cfg.adapt_s, "seed": seed},
+                      SimConfig(terrain, duration=cfg.adapt_s, seed=seed)))
+    todo = [(sim, str(rec)) for rec, extra, sim in walks if not suite.is_current(rec, extra)]
+    if todo:
+        log(f"simulating {len(todo)} unlabeled walk(s) for adaptation, {cfg.adapt_s:g} s each")
+        (work / "trail").mkdir(parents=True, exist_ok=True)
+    for _, result in Local(jobs).map(_simulate_walk, todo):
+        if isinstance(result, TaskFailed):
+            raise WorkbenchError(result.message)
+    for rec, extra, _ in walks:
+        if not suite.is_current(rec, extra):
+            suite.mark(rec, extra)
+    recs = [rec for rec, _, _ in walks]
     acfg = AdaptConfig(seed=cfg.seed)
     name = f"trail-patern+-{cfg.seed}-{cfg.adapt_s:g}s"
     report_path = work / "models" / f"{name}.report.json"
@@ -91,7 +106,7 @@ def _plus(suite: Suite, work: Path, cfg: TrailEvalConfig, log: Callable[[str], N
             return load(suite.model_path)
         return plus
 
-    model = suite._cached(name, {"sources": [sha256(r) for r in recs], "adapt": asdict(acfg)}, build)
+    model = suite.cached(name, {"sources": [sha256(r) for r in recs], "adapt": asdict(acfg)}, build)
     report = json.loads(report_path.read_text())
     prov = {"name": name, "recordings": [str(r) for r in recs], "recording_s": cfg.adapt_s,
             "retrained": bool(report.get("retrained")),
@@ -192,7 +207,7 @@ def evaluate_trail(methods: list[str], model_path: str, known: list[str], work: 
     if "patern-" in methods:
         models["patern-"] = suite.base
     if "patern+" in methods:
-        models["patern+"], prov_models["patern+"] = _plus(suite, work, cfg, log)
+        models["patern+"], prov_models["patern+"] = _plus(suite, work, cfg, jobs, log)
     exports: dict[str, Path] = {}
     if cfg.cost_backend == "onnx":
         for m in models:

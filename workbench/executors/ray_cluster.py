@@ -9,6 +9,7 @@ import signal
 import socket
 import sys
 from collections.abc import Callable, Iterator, Sequence
+from functools import partial
 from typing import Any
 
 from ..errors import WorkbenchError
@@ -48,7 +49,8 @@ class RayExecutor:
         self.ray = _ray(address)
         if workers is not None and workers < 1:
             raise WorkbenchError(f"--jobs must be at least 1, not {workers}")
-        self.address, self._workers, self._started, self._warmed = address, workers, False, 0
+        self.address, self._workers, self._started = address, workers, False
+        self._warmed: dict[tuple[str, ...], int] = {}  # the workers warmed for each task function's modules
 
     @property
     def workers(self) -> int:
@@ -82,21 +84,26 @@ class RayExecutor:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
         self._started = True
-        self._warmed = 0
+        self._warmed.clear()
 
-    def _warm(self, n: int) -> None:
-        """On the local instance this executor started: start n worker processes at once, each importing what
-        tasks use, before the first tasks. Ray starts workers on first use, so the first tasks would otherwise wait
-        on a process start and its imports. Best effort: whatever does not start in WARM_S is left to Ray."""
-        if not self._started or self.address is not None or n <= self._warmed:
+    def warm(self, fn: Callable[..., Any], n: int | None = None) -> None:
+        """On the local instance this executor started: start n worker processes (default: one per CPU) at once,
+        each importing the modules of `fn` (what its tasks' first calls would import), before any task. Ray starts
+        workers on first use, so the first tasks would otherwise wait on a process start and its imports (≈ 3 s of
+        ingest's). `map` calls it; call it first to have the workers ready before a timed run. Best effort:
+        whatever does not start in WARM_S is left to Ray."""
+        self._connect()
+        n = n or max(1, int(self.ray.cluster_resources().get("CPU", 1)))
+        modules = _modules(fn)
+        if not self._started or self.address is not None or n <= self._warmed.get(modules, 0):
             return
         remote = self.ray.remote(num_cpus=1, max_retries=0)(_warm_up)
-        refs = [remote.remote(n) for _ in range(n)]
+        refs = [remote.remote(n, modules) for _ in range(n)]
         try:
             self.ray.wait(refs, num_returns=len(refs), timeout=WARM_S)
         except Exception:  # noqa: BLE001 - a warm-up is never worth failing the command over
             pass
-        self._warmed = n
+        self._warmed[modules] = n
 
     def close(self) -> None:
         """Stop the Ray instance this executor started, or leave the cluster it connected to."""
@@ -117,7 +124,7 @@ class RayExecutor:
             return
         self._connect()
         ray = self.ray
-        self._warm(min(len(tasks), max(1, int(ray.cluster_resources().get("CPU", 1)))))
+        self.warm(fn, min(len(tasks), max(1, int(ray.cluster_resources().get("CPU", 1)))))
         remote = ray.remote(num_cpus=1, max_retries=0)(_run)
         fn_ref = ray.put(fn)
         box = None if shared is None else (ray.put(shared),)  # in a tuple: handed to the task unresolved
@@ -166,17 +173,27 @@ def _reachable(address: str) -> None:
         raise WorkbenchError(f"no Ray cluster at --address {address}: {e.strerror or e}") from None
 
 
-def _warm_up(n: int) -> None:
-    """In a new worker: the imports of a task, then a short wait so that n of these run on n workers at once."""
+def _modules(fn: Callable[..., Any]) -> tuple[str, ...]:
+    """The modules that define a task function and the functions it was bound to (functools.partial): what its
+    first call imports."""
+    out, todo = [], [fn]
+    while todo:
+        f = todo.pop()
+        if isinstance(f, partial):
+            todo += [f.func, *f.args, *f.keywords.values()]
+        elif callable(f) and isinstance(getattr(f, "__module__", None), str) and f.__module__ != "__main__":
+            out.append(f.__module__)
+    return tuple(dict.fromkeys(out))
+
+
+def _warm_up(n: int, modules: tuple[str, ...]) -> None:
+    """In a new worker: the task function's modules (and so what they import: a task's first call would load the
+    same), then a short wait so that n of these run on n workers at once."""
+    import importlib
     import time
 
-    # What a task's first import would load (not torch, which ingest never needs); not the workbench's own
-    # modules, which import the executors.
-    import cv2  # noqa: F401
-    import mcap.reader  # noqa: F401
-    import numpy  # noqa: F401
-    import pyarrow.parquet  # noqa: F401
-
+    for module in modules:
+        importlib.import_module(module)
     time.sleep(0.2 if n > 1 else 0.0)
 
 
