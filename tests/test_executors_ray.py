@@ -118,6 +118,18 @@ def test_ctrl_c_cancels_the_remaining_tasks(cluster):
     assert time.monotonic() - t0 < 300
 
 
+def test_the_warm_up_imports_the_task_functions_modules_and_never_fails():
+    from functools import partial
+
+    from workbench.executors.ray_cluster import _modules, _warm_up
+    from workbench.ingest.fleet import ingest_shard
+
+    # A wrapper bound to the task function (as a benchmark's clock is): the function's module, not the wrapper's.
+    assert set(_modules(partial(partial(plus, {}), ingest_shard))) == {__name__, "workbench.ingest.fleet"}
+    assert set(_modules(partial(ingest_shard, progress=print))) == {"workbench.ingest.fleet", "builtins"}
+    _warm_up(1, ("no_such_module_anywhere", "json"))  # a module pickled by value is not importable: no error
+
+
 def test_an_unreachable_address_is_a_one_line_error(fleet, tmp_path):
     recs, _ = fleet
     res = run("ingest", recs[0], "--out", tmp_path / "ds", "--executor", "ray", "--address", "127.0.0.1:9")

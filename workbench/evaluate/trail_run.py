@@ -13,7 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .. import __version__
+from .. import __version__, heap
 from ..adapt.pipeline import AdaptConfig, adapt
 from ..errors import WorkbenchError
 from ..executors import Local, TaskFailed
@@ -208,6 +208,9 @@ def evaluate_trail(methods: list[str], model_path: str, known: list[str], work: 
         models["patern-"] = suite.base
     if "patern+" in methods:
         models["patern+"], prov_models["patern+"] = _plus(suite, work, cfg, jobs, log)
+        # What the adaptation freed (≈ 0.2 GB its training and data left in glibc's heap) goes back to the system:
+        # this process only waits through the walks.
+        heap.trim()
     exports: dict[str, Path] = {}
     if cfg.cost_backend == "onnx":
         for m in models:

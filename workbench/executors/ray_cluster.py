@@ -193,7 +193,10 @@ def _warm_up(n: int, modules: tuple[str, ...]) -> None:
     import time
 
     for module in modules:
-        importlib.import_module(module)
+        try:
+            importlib.import_module(module)
+        except ImportError:  # a function pickled by value (a script's, a test's): its first task needs no import
+            pass
     time.sleep(0.2 if n > 1 else 0.0)
 
 
