@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -46,7 +47,8 @@ def test_no_progress_for_20_s_is_an_intervention():
 @pytest.fixture(scope="module")
 def quick_trail(trained_model, known_datasets, tmp_path_factory):
     out = tmp_path_factory.mktemp("trail")
-    res = run("evaluate", "--trail", "--quick", "--length-km", "0.05", "--methods", "patern-,geometric",
+    # PATERN⁺ (adapted on --quick's 20 s unlabeled walks) and Geometric-Only, on the trail's first 50 m.
+    res = run("evaluate", "--trail", "--quick", "--length-km", "0.05", "--methods", "patern+,geometric",
               "--model", trained_model, "--known", *known_datasets, "--work", out / "work", "--jobs", "2",
               "--json", out / "trail.json", "--rrd", out / "trail.rrd", "--quiet", timeout=900)
     assert res.returncode == 0, res.stderr
@@ -55,9 +57,9 @@ def quick_trail(trained_model, known_datasets, tmp_path_factory):
 
 def test_quick_trail_json_has_consistent_numbers(quick_trail):
     res, t, _ = quick_trail
-    assert "Interventions" in res.stdout and "PATERN⁻" in res.stdout and "Geometric-Only" in res.stdout
+    assert "Interventions" in res.stdout and "PATERN⁺" in res.stdout and "Geometric-Only" in res.stdout
     assert t["quick"] is True and t["trail"]["length_m"] == 50.0
-    assert [m["method"] for m in t["methods"]] == ["patern-", "geometric"]
+    assert [m["method"] for m in t["methods"]] == ["patern+", "geometric"]
     for m in t["methods"]:
         assert m["completed"] and m["progress_m"] == 50.0
         assert 0.9 * 50 <= m["distance_m"] <= 1.3 * 50  # about the trail's length
@@ -68,13 +70,19 @@ def test_quick_trail_json_has_consistent_numbers(quick_trail):
     p = t["provenance"]
     assert len(p["model"]["sha256"]) == 64 and p["truth"][0] == ["dirt", "gravel", "concrete"]
     assert p["config"]["trail"]["seed"] == 0 and p["seed"] == 0
+    # PATERN⁺ was adapted on one unlabeled 20 s walk of each of the paper's terrains, simulated in the work folder
+    plus = p["models"]["patern+"]
+    assert plus["recording_s"] == 20.0 and [Path(r).name.split("-")[0] for r in plus["recordings"]] == \
+        ["dirt", "bush", "mulch"]
+    assert all(Path(r).is_file() and Path(r).stat().st_size > 0 for r in plus["recordings"])
+    assert plus["clusters"] and all(c["n_samples"] > 0 for c in plus["clusters"])
 
 
 def test_quick_trail_recording_has_the_map_each_path_and_frames_in_the_walk(quick_trail):
     """--rrd: the trail's map and each method's path are static; the learned method's frames and cost maps come
     every 10th step (made in the worker processes of --jobs 2), at simulated times inside its walk."""
     from workbench.viz.rrd import read_summary
-    from workbench.viz.trail_log import FRAME_EVERY
+    from workbench.viz.trail_log import FRAME_EVERY, part
 
     _, t, rrd = quick_trail
     s = read_summary(rrd)
@@ -85,11 +93,12 @@ def test_quick_trail_recording_has_the_map_each_path_and_frames_in_the_walk(quic
     assert e["/trail/map/route"].static and e["/trail/map/trees"].static
     learned, geometric = t["methods"]
     for m in (learned, geometric):
-        assert e[f"/trail/{m['method']}/path"].static
-        robot = e[f"/trail/{m['method']}/robot"]
+        assert e[f"/trail/{part(m['method'])}/path"].static
+        robot = e[f"/trail/{part(m['method'])}/robot"]
         assert robot.sequence["step"] == list(range(0, m["steps"], FRAME_EVERY))
         assert 0 <= min(robot.times["sim_time"]) and max(robot.times["sim_time"]) <= m["sim_s"] * 1e9
-    camera, cost = e["/trail/patern-/camera"], e["/trail/patern-/cost"]
+    assert part("patern+") == "patern\\+"  # as rerun stores it
+    camera, cost = e["/trail/patern\\+/camera"], e["/trail/patern\\+/cost"]
     assert "EncodedImage" in camera.archetypes and camera.rows == cost.rows == len(range(0, learned["steps"], FRAME_EVERY))
     assert "/trail/geometric/camera" not in e  # it sees nothing
 

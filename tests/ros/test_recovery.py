@@ -152,8 +152,9 @@ def test_a_message_that_does_not_decode_is_skipped_with_a_warning(tmp_path):
         assert rec.warnings == []
         got = list(rec.messages())
         assert [m.msg.linear_acceleration.z for m in got] == [0, 1, 2, 4, 5, 7, 8, 9]
-        assert rec.warnings == ["damaged: 2 messages on /imu do not decode (the first at 0.01 s: Invalid CDR data "
-                                "size 2, must contain at least a 4-byte header); skipped"]
+        # the reason is the decoder's own words (rosbags' for ROS2 CDR)
+        assert rec.warnings == ["damaged: 2 messages on /imu do not decode (the first at 0.01 s: Invalid or "
+                                "unsupported CDR encapsulation.); skipped"]
     assert "\n" not in rec.warnings[0]
 
 

@@ -128,23 +128,23 @@ class Suite:
         data = self.known + self._walks()
         cfg = RcaConfig(seed=self.cfg.seed)
         return self.cached("rca", {"data": data, "rca": asdict(cfg)},
-                            lambda: train_rca_from_datasets([str(d) for d in data], cfg))
+                           lambda: train_rca_from_datasets([str(d) for d in data], cfg))
 
     def _supervised(self) -> PaternModel:
         data = [str(d) for d in self.known + self._walks()]
         prefs = self.truth.restricted(self.known_terrains | world_terrains())  # the walks cover the rest
         cfg = replace(config_of(self.base.meta), seed=self.cfg.seed)
         return self.cached("fully_supervised", {"data": data, "prefs": prefs.to_json()},
-                            lambda: train_from_datasets(data, prefs, "operator truth (evaluate)", seed=self.cfg.seed,
-                                                        config=cfg))
+                           lambda: train_from_datasets(data, prefs, "operator truth (evaluate)", seed=self.cfg.seed,
+                                                       config=cfg))
 
     def _no_jitter_base(self) -> str:
         """PATERN⁻ retrained on the known data exactly as the user's model, but without f_pro's input jitter."""
         cfg = replace(config_of(self.base.meta), feature_noise=0.0)
         known = [str(k) for k in self.known]
         self.cached("patern-_no_jitter", {"training": asdict(cfg)},
-                     lambda: train_from_datasets(known, self.base.preferences, "the PATERN⁻ model's ranking",
-                                                 seed=cfg.seed, config=cfg))
+                    lambda: train_from_datasets(known, self.base.preferences, "the PATERN⁻ model's ranking",
+                                                seed=cfg.seed, config=cfg))
         return str(self.work / "models" / "patern-_no_jitter")
 
     def _adapted(self, name: str, method: str, world: EvalWorld) -> PaternModel:
@@ -177,7 +177,7 @@ class Suite:
             return plus
 
         model = self.cached(name, {"sources": [sha256(s) for s in sources], "heldout": heldout,
-                                    "adapt": asdict(cfg), "no_jitter": no_jitter}, build)
+                                   "adapt": asdict(cfg), "no_jitter": no_jitter}, build)
         try:
             report = from_json(AdaptReport, json.loads(report_path.read_text()))
         except (RecordError, json.JSONDecodeError) as e:
@@ -231,10 +231,10 @@ class Suite:
     def _labeled_walk(self, folder: Path, terrain: str, light: str, duration: float, seed: int) -> Path:
         rec = folder / f"{terrain}-{light}-{seed}.mcap"
         self.once(rec, {"walk": terrain, "lighting": light, "s": duration, "seed": seed},
-                   lambda: simulate(SimConfig(terrain, duration=duration, seed=seed, lighting=light), rec))
+                  lambda: simulate(SimConfig(terrain, duration=duration, seed=seed, lighting=light), rec))
         ds = folder / f"{terrain}-{light}-{seed}"
         self.once(ds, {"walk": terrain, "rec": sha256(rec)},
-                   lambda: ingest([rec], ds, ingest_config_of(self.base), Labels(terrain=terrain), force=True))
+                  lambda: ingest([rec], ds, ingest_config_of(self.base), Labels(terrain=terrain), force=True))
         return ds
 
     def _deployments(self, world: EvalWorld) -> list[dict]:
@@ -248,9 +248,9 @@ class Suite:
         rec = self.work / "deployments" / f"env{world.key}-world{world.world_seed}-{j}.mcap"
         meta = rec.with_suffix(".json")
         self.once(rec, {"deployment": world.key, "world_seed": world.world_seed, "j": j, "seed": seed,
-                         "start": world.start, "loop": asdict(self.loop)},
-                   lambda: write_text(meta, json.dumps(deploy(world, self.base, seed, self.loop, rec).to_json(),
-                                                         indent=1) + "\n"))
+                        "start": world.start, "loop": asdict(self.loop)},
+                  lambda: write_text(meta, json.dumps(deploy(world, self.base, seed, self.loop, rec).to_json(),
+                                                        indent=1) + "\n"))
         return json.loads(meta.read_text())
 
     # -- caching

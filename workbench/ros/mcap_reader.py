@@ -1,4 +1,4 @@
-"""MCAP files of either profile, decoded with mcap_ros2 / mcap_ros1: statistics from the summary when it is
+"""MCAP files of either profile, decoded with rosbags (ROS2 CDR) / mcap_ros1: statistics from the summary when it is
 whole and agrees with the file (mcap_index.py checks it), else from one pass over the records that stops where a
 truncated file ends. Chunks that fail their CRC or do not decompress are skipped with a warning, and so are
 messages that do not decode; what the rest of the file holds is still read."""
@@ -16,7 +16,6 @@ from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Chunk, Header, MessageIndex, Metadata, Schema
 from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from ..errors import WorkbenchError
 from .mcap_index import (
@@ -32,6 +31,7 @@ from .mcap_index import (
 )
 from .recording import READ_ERRORS, SCHEMA_ERRORS, Message, Recording, TopicStats, add_stats, one_line, ros2_name
 from .ros1_decoder import Ros1DecoderFactory
+from .ros2_decoder import Ros2CdrDecoderFactory
 from .timespan import clip_outliers
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -230,7 +230,7 @@ class _McapSource:
         self.origin_ns: int | None = None  # the recording's start, for times in warnings
         self.warnings: list[str] = []  # the recording's, to add what reading messages finds
         # kept for the recording's lifetime: both factories cache generated types per schema
-        self.factories = (Ros2DecoderFactory(), Ros1DecoderFactory())
+        self.factories = (Ros2CdrDecoderFactory(), Ros1DecoderFactory())
         self.decoders: dict[int, Callable[[bytes], Any]] = {}
 
     def messages(self, wanted: set[str] | None) -> Iterator[Message]:

@@ -65,7 +65,7 @@ def log_drive(rec: rr.RecordingStream, method: str, row: dict, path: np.ndarray,
     """One method's walk: its whole path and interventions (static), then its robot, frames and cost maps on
     `sim_time` and `step`."""
     color = METHOD_COLORS.get(method, (255, 255, 255))
-    base = f"trail/{method}"
+    base = f"trail/{part(method)}"
     strips = _strips(np.asarray(path, float).reshape(-1, 2))
     if strips:
         rec.log(f"{base}/path", rr.LineStrips2D([_view(s) for s in strips], colors=color, radii=0.25), static=True)
@@ -88,14 +88,20 @@ def log_drive(rec: rr.RecordingStream, method: str, row: dict, path: np.ndarray,
             rec.log(f"{base}/cost", jpeg(np.repeat(np.repeat(tiles, 8, 0), 8, 1), 90))
 
 
+def part(method: str) -> str:
+    """A method's name as an entity path part: rerun escapes the `+` of patern+ (`patern\\+`); the blueprint's
+    queries below name it so too, rather than rely on rerun's forgiving parse of both."""
+    return str(rr.escape_entity_path_part(method))
+
+
 def blueprint(methods: list[str]) -> rrb.Blueprint:
     """The trail top-down with every method's path, beside each learned method's camera and cost map."""
     # Each entity named: a `*` inside a query matches nothing in rerun 0.41 (only a trailing /** is supported).
     top = rrb.Spatial2DView(name="trail (top-down)", origin="/trail",
-                            contents=["+ /trail/map/**", *(f"+ /trail/{m}/{part}" for m in methods
-                                                           for part in ("path", "interventions", "robot"))])
-    per = [rrb.Vertical(rrb.Spatial2DView(name=f"{METHOD_NAMES[m]} camera", origin=f"/trail/{m}/camera"),
-                        rrb.Spatial2DView(name=f"{METHOD_NAMES[m]} cost", origin=f"/trail/{m}/cost"))
+                            contents=["+ /trail/map/**", *(f"+ /trail/{part(m)}/{what}" for m in methods
+                                                           for what in ("path", "interventions", "robot"))])
+    per = [rrb.Vertical(rrb.Spatial2DView(name=f"{METHOD_NAMES[m]} camera", origin=f"/trail/{part(m)}/camera"),
+                        rrb.Spatial2DView(name=f"{METHOD_NAMES[m]} cost", origin=f"/trail/{part(m)}/cost"))
            for m in methods if m != "geometric"]
     return rrb.Blueprint(rrb.Horizontal(top, *per, column_shares=[2] + [1] * len(per)),
                          rrb.TimePanel(timeline="sim_time"))
