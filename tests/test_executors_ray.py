@@ -126,7 +126,8 @@ def test_the_warm_up_imports_the_task_functions_modules_and_never_fails():
 
     # A wrapper bound to the task function (as a benchmark's clock is): the function's module, not the wrapper's.
     assert set(_modules(partial(partial(plus, {}), ingest_shard))) == {__name__, "workbench.ingest.fleet"}
-    assert set(_modules(partial(ingest_shard, progress=print))) == {"workbench.ingest.fleet", "builtins"}
+    # (not `print`: Ray wraps it in a process that has started Ray)
+    assert set(_modules(partial(ingest_shard, progress=json.dumps))) == {"workbench.ingest.fleet", "json"}
     _warm_up(1, ("no_such_module_anywhere", "json"))  # a module pickled by value is not importable: no error
 
 
