@@ -29,6 +29,9 @@ def session(graph: bytes | str | Path, threads: int = 0) -> Any:
         raise WorkbenchError(f"onnxruntime is not installed: {INSTALL_HINT}") from None
     opts = ort.SessionOptions()
     opts.intra_op_num_threads = threads
+    # No busy-waiting between runs: onnxruntime's pool threads otherwise spin after each call, on the cores that the
+    # rest of a closed-loop step (render, warp, planning) and the other walks need.
+    opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
     opts.log_severity_level = 3  # errors only: its warnings about unused initialisers are noise here
     return ort.InferenceSession(graph if isinstance(graph, bytes) else str(graph), opts,
                                 providers=["CPUExecutionProvider"])
