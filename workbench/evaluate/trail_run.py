@@ -86,8 +86,9 @@ def _plus(suite: Suite, work: Path, cfg: TrailEvalConfig, jobs: int,
     for _, result in Local(jobs).map(_simulate_walk, todo):
         if isinstance(result, TaskFailed):
             raise WorkbenchError(result.message)
+    made = {rec for _, rec in todo}
     for rec, extra, _ in walks:
-        if not suite.is_current(rec, extra):
+        if str(rec) in made and rec.is_file():
             suite.mark(rec, extra)
     recs = [rec for rec, _, _ in walks]
     acfg = AdaptConfig(seed=cfg.seed)

@@ -197,6 +197,8 @@ def _warm_up(n: int, modules: tuple[str, ...]) -> None:
             importlib.import_module(module)
         except ImportError:  # a function pickled by value (a script's, a test's): its first task needs no import
             pass
+        except Exception:  # noqa: BLE001 - a module that fails to import fails its first task, where it is reported
+            pass
     time.sleep(0.2 if n > 1 else 0.0)
 
 

@@ -2,7 +2,8 @@
 schemas: about twice as fast as mcap_ros2's dynamic decoder on Spot's 200 Hz IMU and foot states, which made
 decoding half of an ingest (bench/ingest.py). Messages are rosbags dataclasses, as a bag's are. Each definition is
 first parsed by mcap_ros2 (ROS2's own rosidl parser, vendored), which refuses what rosbags' laxer grammar takes (a
-constant `int32 A=one`): a damaged definition is an error before any message, as it was."""
+constant `int32 A=one`): a damaged definition is an error before any message, as it was; one that ROS2 takes and
+rosbags does not is decoded by mcap_ros2."""
 
 from __future__ import annotations
 
@@ -12,8 +13,10 @@ from typing import Any
 
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
+
+from .recording import ros2_name
 
 
 @lru_cache(maxsize=256)
@@ -35,5 +38,12 @@ class Ros2CdrDecoderFactory:
     def decoder_for(self, message_encoding: str, schema: Schema | None) -> Callable[[bytes], Any] | None:
         if message_encoding != "cdr" or schema is None or schema.encoding != "ros2msg":
             return None
-        self._check.decoder_for(message_encoding, schema)  # raises for a definition that does not parse
-        return partial(_store(schema.name, schema.data.decode()).deserialize_cdr, typename=schema.name)
+        reference = self._check.decoder_for(message_encoding, schema)  # raises for a definition that does not parse
+        name = ros2_name(schema.name)  # rosbags registers sensor_msgs/Imu as sensor_msgs/msg/Imu
+        try:
+            store = _store(name, schema.data.decode())
+        except (TypesysError, KeyError):
+            # What ROS2's grammar takes and rosbags' does not (CRLF line ends, wstring, short separators): decoded by
+            # mcap_ros2, as before, only slower.
+            return reference
+        return partial(store.deserialize_cdr, typename=name)
