@@ -92,8 +92,7 @@ class RayExecutor:
         workers on first use, so the first tasks would otherwise wait on a process start and its imports (≈ 3 s of
         ingest's). `map` calls it; call it first to have the workers ready before a timed run. Best effort:
         whatever does not start in WARM_S is left to Ray."""
-        self._connect()
-        n = n or max(1, int(self.ray.cluster_resources().get("CPU", 1)))
+        n = n or self.workers  # (connects first)
         modules = _modules(fn)
         if not self._started or self.address is not None or n <= self._warmed.get(modules, 0):
             return
@@ -124,7 +123,7 @@ class RayExecutor:
             return
         self._connect()
         ray = self.ray
-        self.warm(fn, min(len(tasks), max(1, int(ray.cluster_resources().get("CPU", 1)))))
+        self.warm(fn, min(len(tasks), self.workers))
         remote = ray.remote(num_cpus=1, max_retries=0)(_run)
         fn_ref = ray.put(fn)
         box = None if shared is None else (ray.put(shared),)  # in a tuple: handed to the task unresolved
@@ -195,10 +194,8 @@ def _warm_up(n: int, modules: tuple[str, ...]) -> None:
     for module in modules:
         try:
             importlib.import_module(module)
-        except ImportError:  # a function pickled by value (a script's, a test's): its first task needs no import
-            pass
-        except Exception:  # noqa: BLE001 - a module that fails to import fails its first task, where it is reported
-            pass
+        except Exception:  # noqa: BLE001 - best effort: a function pickled by value (a script's, a test's) has no
+            pass  # module to import, and one that fails to import fails its first task, where that is reported
     time.sleep(0.2 if n > 1 else 0.0)
 
 
