@@ -18,6 +18,9 @@ from .sink import RrdSink
 
 FRAME_EVERY = 10  # every 10th control step (4 s of simulated time) in the file: ~940 frames per method on 4.8 km
 INTERVENTION = (255, 40, 40)
+# Drives over the map: rerun draws 2D lines and points at the same default order (30), and the trail's surface bands
+# (LineStrips2D as wide as the trail) hid the driven paths lying on them.
+DRIVE_LAYER = 40.0
 METHOD_COLORS = {"patern+": (255, 220, 0), "patern-": (80, 200, 255), "geometric": (230, 230, 230)}
 
 
@@ -68,18 +71,21 @@ def log_drive(rec: rr.RecordingStream, method: str, row: dict, path: np.ndarray,
     base = f"trail/{part(method)}"
     strips = _strips(np.asarray(path, float).reshape(-1, 2))
     if strips:
-        rec.log(f"{base}/path", rr.LineStrips2D([_view(s) for s in strips], colors=color, radii=0.25), static=True)
+        rec.log(f"{base}/path", rr.LineStrips2D([_view(s) for s in strips], colors=color, radii=0.25,
+                                                draw_order=DRIVE_LAYER), static=True)
     marks = row.get("intervention_list", [])
     if marks:
         rec.log(f"{base}/interventions", rr.Points2D(
             _view(np.array([[m["x"], m["y"]] for m in marks])), radii=1.5, colors=INTERVENTION,
-            labels=[f"{METHOD_NAMES[method]}: {m['reason']} at {m['s']:.0f} m" for m in marks]), static=True)
+            labels=[f"{METHOD_NAMES[method]}: {m['reason']} at {m['s']:.0f} m" for m in marks],
+            draw_order=DRIVE_LAYER + 1), static=True)
     for f in frames:
         rec.set_time("step", sequence=f.k)
         rec.set_time("sim_time", duration=f.t)
         x, y, yaw = f.pose
         rec.log(f"{base}/robot", rr.Arrows2D(origins=_view(np.array([[x, y]])),
-                                             vectors=[[3 * np.cos(yaw), -3 * np.sin(yaw)]], colors=color, radii=0.3))
+                                             vectors=[[3 * np.cos(yaw), -3 * np.sin(yaw)]], colors=color, radii=0.3,
+                                             draw_order=DRIVE_LAYER + 1))
         if f.camera_jpeg is not None:
             rec.log(f"{base}/camera", rr.EncodedImage(contents=f.camera_jpeg, media_type="image/jpeg"))
         if f.cost is not None and f.valid is not None:
