@@ -58,4 +58,6 @@ $WB evaluate --paper-tables --quick --model "$OUT/patern-" --known "$OUT/concret
   --work "$OUT/evaluate-work" --json "$OUT/tables.json" --force
 
 echo
+echo "== what the tables show: $(.venv/bin/python scripts/tables_sentence.py "$OUT/tables.json")"
+echo
 echo "== done. Open the reviews with:  .venv/bin/rerun $OUT/review.rrd $OUT/review_mud.rrd"

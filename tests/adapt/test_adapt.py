@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from tests.adapt.conftest import ROOT
 from tests.cli_helpers import invoke, one_line_error
@@ -167,3 +168,30 @@ def test_damaged_known_patches_refused(trained_model, known_datasets, novel_sour
             str(novel_sources["pebble_pavement"]), "--out", str(tmp_path / "plus"), "--quiet"]
     one_line_error(invoke(*argv), f"{patches}: sha256 differs from info.json")
     assert not (tmp_path / "plus").exists()
+
+
+def test_every_novel_sample_is_accounted_for_in_retraining(adapted):
+    """Per cluster: its seconds and metres, and where its samples went; an extrapolated cluster always trains."""
+    _, report = adapted
+    assert report["balance"] == "clusters" and report["novel_split"] == "train"
+    ranked = [c for c in report["clusters"] if c["assigned_rank"] is not None]
+    assert ranked
+    for c in report["clusters"]:
+        assert c["n_train"] + c["n_val"] + c["n_dropped"] == (c["n_samples"] if c["assigned_rank"] else 0), c
+        assert c["metres"] == pytest.approx(c["n_samples"] * 0.1, abs=1e-6)  # the ingest's 0.1 m spacing
+        spans = sum(t["end_s"] - t["start_s"] for t in c["time_ranges"])
+        assert c["seconds"] == pytest.approx(spans, abs=0.01) and c["seconds"] > 0
+    for c in ranked:  # novel_split "train": every sample of an extrapolated cluster trains
+        assert c["n_train"] == c["n_samples"] and c["n_val"] == c["n_dropped"] == 0
+    small = [c["name"] for c in ranked if c["n_train"] < 50]
+    assert [w.split(" ")[1] for w in report["warnings"]] == small
+    assert all("record ≥" in w for w in report["warnings"])
+
+
+
+def test_adapt_refuses_an_unknown_balance(trained_model, known_datasets, novel_sources, capsys):
+    argv = ["adapt", str(trained_model), "--known", *map(str, known_datasets), "--novel",
+            str(novel_sources["pebble_pavement"]), "--dry-run", "--balance", "sideways", "--quiet"]
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2 and "invalid choice: 'sideways'" in capsys.readouterr().err

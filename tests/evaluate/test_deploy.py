@@ -63,3 +63,23 @@ def test_walked_splits_a_path_by_terrain(env2):
     path = np.array([start, start + [0.5, 0.0], start + [0.5, 0.5]])
     m = walked(w, path)
     assert sum(m.values()) == pytest.approx(path_length(path), abs=1e-6)
+
+
+def test_a_deployment_recording_starts_with_the_robot_standing(env2, tmp_path):
+    """As a driver records a robot: it stands at the start for standstill_s, then walks what the trial drove."""
+    trial = run_trial(env2.course, None, seed=11)
+    out = record(env2, trial, seed=11, loop=LoopConfig(), out=tmp_path / "d.mcap", standstill_s=3.0)
+    topics = env2.sim.config.recorded_topics()
+    with open_recording(out) as rec:
+        odom = np.array([(m.msg.header.stamp.sec + m.msg.header.stamp.nanosec * 1e-9,
+                          m.msg.pose.pose.position.x, m.msg.pose.pose.position.y) for m in rec.messages(topics.odom)])
+        counts = {t.name: t.count for t in rec.topics}
+    t = odom[:, 0] - START_NS / 1e9
+    still = t < 3.0 - 1e-6
+    assert np.abs(odom[still, 1:] - trial.path[0]).max() < 1e-9 and still.sum() >= 59
+    # After it, the odometry is the driven path, 3 s later.
+    steps = 3.0 + np.arange(len(trial.path)) * LoopConfig().control_dt
+    inside = steps <= t[-1]
+    est = np.stack([np.interp(steps[inside], t, odom[:, k]) for k in (1, 2)], 1)
+    assert np.abs(est - trial.path[inside]).max() < 0.03
+    assert counts[topics.imu] == pytest.approx(200 * (trial.duration_s + 3.0), abs=3)

@@ -137,3 +137,39 @@ def test_quick_tables_say_so_and_extra_rows_have_names(results):
     assert al["PATERN⁺ adapted in world 7"][4] == "99.0%"
     assert list(al)[-2:] == ["PATERN⁺ rule=paper", "PATERN⁺ adapted in world 7"]
     assert "quick" not in format_tables(summary(results))
+
+
+def test_the_demos_closing_sentence_says_what_the_tables_show():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "tables_sentence.py"
+    spec = importlib.util.spec_from_file_location("tables_sentence", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    tables = {"trials": 1, "degenerate": {"rca": ["2-D"]},
+              "aligned_pct": {"geometric": {"1": 90.0, "2-D": 80.0, "3-D": 95.0},
+                              "rca": {"2-D": 99.0}, "patern-": {"2-D": 20.0, "3-D": 96.0},
+                              "patern+": {"2-D": 99.5, "3-D": 90.0}}}
+    assert mod.sentence(tables) == (
+        "PATERN⁺ is the most preference-aligned method in 1 of the 2 environments it runs in (2-D), and more aligned "
+        "than PATERN⁻ in 1 (2-D); behind in 3-D: Geometric-Only 95% vs 90%; 3-D: PATERN⁻ 96% vs 90% "
+        "(trials per cell: 1).")
+
+
+def test_adaptations_print_in_sample_beside_out_of_sample():
+    from workbench.evaluate.tables import format_adaptations
+
+    models = {"patern-": {"cost_spread": 0.5},
+              "patern+-2-D-world0": {"adapted_in": {"env": "2-D"}, "novel_walked_m": {"pebble_pavement": 5.21},
+                                     "clusters": [{"name": "novel-1≈concrete", "assigned_terrain": "concrete",
+                                                   "n_train": 24},
+                                                  {"name": "novel-3", "assigned_terrain": None, "n_train": 0}],
+                                     "metrics_in_sample": {"metrics_after": {"rank_acc_vis": 0.966}},
+                                     "metrics_out_of_sample": {"before": {"rank_acc_vis": 0.0},
+                                                               "after": {"rank_acc_vis": 1.0}}}}
+    lines = format_adaptations(models).splitlines()
+    assert len(lines) == 2 and [c.strip() for c in lines[1].split(" | ")] == [
+        "patern+-2-D-world0", "pebble_pavement 5.2", "novel-1≈concrete: 24", "0.97", "0.00 -> 1.00"]
+    assert format_adaptations({"patern-": {}}) == ""

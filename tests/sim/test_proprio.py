@@ -66,3 +66,27 @@ def test_signals_follow_terrain_physics():
     f = np.fft.rfftfreq(len(concrete.joint_pos), 1 / 200)
     spec = np.abs(np.fft.rfft(concrete.joint_pos[:, 1] - concrete.joint_pos[:, 1].mean()))
     assert 1.5 <= f[np.argmax(spec[1:]) + 1] <= 2.5
+
+
+def test_a_standing_robot_has_every_foot_down_and_a_still_body():
+    """`robot.stand_first`: the seconds a log records before the robot walks. Standing, the four feet are in
+    contact, the joints hold still and the body only shakes with sensor noise; then the walk goes on unchanged."""
+    from dataclasses import replace
+
+    from workbench.sim import robot
+
+    sim = plan(SimConfig("pebble_pavement", duration=6.0, seed=3), textured=False)
+    rate = sim.config.robot.master_rate_hz
+    walk = sim.trajectory
+    traj = robot.stand_first(walk, 3.0, sim.config.robot)
+    n = int(3.0 * rate)
+    assert traj.standing is not None and traj.standing[:n].all() and not traj.standing[n:].any()
+    assert len(traj.t) == len(walk.t) + n and traj.t[n] == 3.0 and np.all(np.diff(traj.t) > 0)
+    assert np.all(traj.x[:n] == walk.x[0]) and np.all(traj.speed[:n] == 0) and np.array_equal(traj.x[n:], walk.x)
+    sig = proprioception(replace(sim, trajectory=traj, duration=float(traj.t[-1])))
+    stand, walking = slice(20, n - 20), slice(n + int(rate), None)
+    assert (sig.contact[stand] == 1).all() and (sig.contact[walking] == 2).any()
+    assert sig.lin_acc[stand, 2].std() < 0.1 < sig.lin_acc[walking, 2].std()
+    assert np.abs(np.diff(sig.joint_pos[stand], axis=0)).max() < 0.02  # noise only: no gait
+    assert np.abs(sig.slip_dist[stand]).max() == 0
+    assert robot.stand_first(walk, 0.0, sim.config.robot) is walk

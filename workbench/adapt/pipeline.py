@@ -17,7 +17,7 @@ from ..errors import WorkbenchError
 from ..hashing import sha256
 from ..models import load as load_model
 from ..models import metrics as M
-from ..models.data import check_schema, dataset_ref, labeled_data
+from ..models.data import check_schema, dataset_ref, ingest_config_of, labeled_data
 from ..models.meta import (
     Adaptation,
     ClusterReport,
@@ -31,9 +31,10 @@ from ..models.meta import (
 )
 from ..models.model import PaternModel
 from ..models.preferences import Preferences
-from ..models.training import TrainingData, config_of, split, train
+from ..models.training import TrainConfig, TrainingData, config_of, split, train
 from . import answers as A
 from . import novelty as N
+from .choices import BALANCE, DEFAULT_BALANCE, DEFAULT_NOVEL_SPLIT, NOVEL_SPLITS
 from .clustering import ClusterConfig, cluster, feel_coordinates
 from .extrapolate import FeelReference, decide
 from .heldout import load_heldout, metrics_of
@@ -59,10 +60,26 @@ class AdaptConfig:
     # saw only the known terrains and can map an unfamiliar feel into a known cluster (mud by marble rocks).
     feature_guard: bool = True
     device: str = "cpu"  # where f_vis, u_vis and u_pro retrain: cpu | cuda
+    # Retraining's triplets and ranking pairs: "clusters" draws every label of the aggregated set (each known
+    # terrain, each extrapolated cluster) equally often; "none" draws samples uniformly (the paper). A deviation,
+    # with its ablation row (`evaluate --ablations`): a few metres of novel terrain among hundreds of known samples
+    # touch a few percent of uniform pairs, and u_vis does not move.
+    balance: str = DEFAULT_BALANCE
+    # How an extrapolated cluster's samples are split in retraining: "train", all of them train (validation and
+    # early stopping stay on the known terrains and the familiar samples), or "stretches", the ordinary rule (the
+    # end of each stretch to validation, a guard before it), which can leave a cluster of a few metres with none.
+    novel_split: str = DEFAULT_NOVEL_SPLIT
+    # An extrapolated cluster with fewer training samples than this is named in a warning (what to record more of).
+    min_train_samples: int = 50
 
     def __post_init__(self) -> None:
         if self.rule not in N.RULES:
             raise WorkbenchError(f"rule must be one of {', '.join(N.RULES)}, not {self.rule!r}")
+        if self.balance not in BALANCE:
+            raise WorkbenchError(f"balance must be one of {', '.join(BALANCE)}, not {self.balance!r}")
+        if self.novel_split not in NOVEL_SPLITS:
+            raise WorkbenchError(f"novel_split must be one of {', '.join(NOVEL_SPLITS)}, not {self.novel_split!r}")
+
 
     @property
     def guard(self) -> bool:
@@ -91,7 +108,7 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     present = {t for t in kds.labels if t is not None}
     # The known data may hold fewer terrains than the model ranks; the ranking it is checked against shrinks.
     kdata, _ = labeled_data(known, prefs.restricted(present), model_path)
-    tcfg = dataclasses.replace(config_of(base.meta), seed=cfg.seed, device=cfg.device)
+    tcfg = dataclasses.replace(config_of(base.meta), seed=cfg.seed, device=cfg.device, balance=cfg.balance)
     _, va = split(kdata, tcfg)
     known_before = N.scores(base, take_rows(kdata.patches, va), kdata.views[va], kdata.features[va])
     cal = N.calibrate(base, known_before, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)
@@ -108,6 +125,7 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     report = AdaptReport(
         model=model_path, known=known, novel=sources, mu=cfg.mu, rule=cfg.rule, feature_guard=cfg.guard,
         keep_familiar=cfg.keep_familiar, calibration=cal.record(), n_novel_samples=int(len(flagged)),
+        balance=cfg.balance, novel_split=cfg.novel_split,
         n_flagged=int(flagged.sum()), novel_stretches=_ranges(flagged, d.source, d.time_s, novel.names),
         per_source=[SourceNovelty(novel.names[s], int((d.source == s).sum()), float(flagged[d.source == s].mean()),
                                   {k: float(m[d.source == s].mean()) for k, m in by_signal.items()})
@@ -164,13 +182,25 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
                        np.concatenate([kdata.labels, new_labels[use].astype(str)]),
                        np.concatenate([kdata.source, d.source[use] + kdata.source.max() + 1]),
                        np.concatenate([kdata.time_s, d.time_s[use]]))
+    train_only = np.concatenate([np.zeros(len(kdata.labels), bool), extrapolated[use]]) \
+        if cfg.novel_split == "train" else None
+    _account(report, members_of, use, agg, tcfg, train_only, len(kdata.labels), spacing_m(base))
+    for small in report.clusters:
+        if small.assigned_rank is not None and (small.n_train or 0) < cfg.min_train_samples:
+            msg = (f"warning: {small.name} retrains on {small.n_train} samples ({small.metres or 0:.1f} m walked, "
+                   f"{small.seconds or 0:.1f} s), under {cfg.min_train_samples}: its preference may not carry "
+                   f"to the patches; record ≥ {(cfg.min_train_samples - (small.n_train or 0)) * spacing_m(base):.1f} "
+                   f"m more of the terrain at {small.sources[0]} {small.time_ranges[0].start_s:.1f} s")
+            report.warnings.append(msg)
+            if log:
+                log(msg)
     b = base.meta
     # The known datasets it retrains on (the base's own, unless adapt was given others).
     draft = ModelMeta(preferences=plus_prefs.to_json(), feature_names=b.feature_names, stage="patern+",
                       datasets=[dataset_ref(k) for k in known], feature_groups=b.feature_groups, patch=b.patch,
                       ingest_config=b.ingest_config, preferences_file=b.preferences_file,
                       base_preferences=prefs.to_json())
-    plus = train(agg, draft, tcfg, log=log, base=base)
+    plus = train(agg, draft, tcfg, log=log, base=base, train_only=train_only)
     known_after = N.scores(plus, take_rows(kdata.patches, va), kdata.views[va], kdata.features[va])
     cal_after = N.calibrate(plus, known_after, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)
     after = N.scores(plus, d.patches, d.views, d.features, cal_after)
@@ -194,10 +224,33 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
         base_model=model_path, calibration=report.calibration, clusters=report.clusters, base_metrics=b.metrics,
         novel_sources=[NovelSource(n, h) for n, h in zip(sources, novel.digests)], mu=cfg.mu, rule=cfg.rule,
         feature_guard=cfg.guard, keep_familiar=cfg.keep_familiar, familiar=report.familiar or {},
+        balance=cfg.balance, novel_split=cfg.novel_split,
         metrics_before=report.metrics_before, metrics_after=report.metrics_after,
         metrics_out_of_sample=report.metrics_out_of_sample, seed=cfg.seed, base_sha256=sha256(model_path),
         answers=list(answers or []))
     return plus, report
+
+
+def spacing_m(model: PaternModel) -> float:
+    """The travelled distance between samples of the model's ingest (its recorded configuration)."""
+    return float(ingest_config_of(model).sampling.spacing_m)
+
+
+def _account(report: AdaptReport, members_of: list[np.ndarray], use: np.ndarray, agg: TrainingData,
+             tcfg: TrainConfig, train_only: np.ndarray | None, n_known: int, spacing: float) -> None:
+    """Each cluster's seconds and metres, and how many of its samples retraining's split trains on, validates on
+    and drops (none are lost unsaid)."""
+    tr, va = split(agg, tcfg, train_only)
+    where = np.full(len(agg.labels), "dropped", dtype=object)
+    where[tr], where[va] = "train", "val"
+    row_of = {int(u): n_known + i for i, u in enumerate(use)}  # novel sample -> its row of the aggregated set
+    for c, members in zip(report.clusters, members_of):
+        c.seconds = round(sum(t.end_s - t.start_s for t in c.time_ranges), 2)
+        c.metres = round(len(members) * spacing, 2)
+        rows = [row_of[int(m)] for m in members if int(m) in row_of]
+        got = where[rows] if rows else np.array([], dtype=object)
+        c.n_train, c.n_val = int((got == "train").sum()), int((got == "val").sum())
+        c.n_dropped = int((got == "dropped").sum())
 
 
 def _ranges(mask: np.ndarray, source: np.ndarray, time_s: np.ndarray, names: list[str]) -> list[TimeRange]:

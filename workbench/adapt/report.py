@@ -44,6 +44,9 @@ class AdaptReport:
     metrics_before: InSampleMetrics | None = None
     metrics_after: InSampleMetrics | None = None
     answers: list[OperatorAnswer] | None = None  # an operator's, that replaced decisions (`workbench label`)
+    balance: str | None = None  # retraining's sampling: clusters | none
+    novel_split: str | None = None  # how extrapolated clusters were split in retraining: train | stretches
+    warnings: list[str] = field(default_factory=list)  # clusters too small to carry their preference
 
 
 def format_report(report: AdaptReport) -> str:
@@ -83,6 +86,13 @@ def _clusters(report: AdaptReport) -> list[str]:
     if report.familiar:
         lines.append("familiar samples retrained with their known terrain: "
                      + ", ".join(f"{t} {n}" for t, n in report.familiar.items()))
+    accounted = [c for c in report.clusters if c.n_train is not None]
+    if accounted:
+        lines.append(f"in retraining (novel clusters split: {report.novel_split}, sampling balanced by: "
+                     f"{report.balance}):")
+        lines += [f"  {c.name}: {c.n_samples} samples, {c.seconds:.1f} s, {c.metres:.1f} m -> {c.n_train} train, "
+                  f"{c.n_val} validation, {c.n_dropped} dropped by the guard" for c in accounted]
+    lines += report.warnings
     return lines
 
 

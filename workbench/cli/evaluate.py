@@ -9,7 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..errors import WorkbenchError
-from ..evaluate.names import COST_BACKENDS, CROSS_WORLD, ENVS, METHODS
+from ..evaluate.names import COST_BACKENDS, CROSS_WORLD, ENVS, MAX_ROUNDS, METHODS, SUPPLEMENT
 from ..executors import EXECUTORS, make_executor
 from ..files import check_out, write_text
 from .common import command, output_flags, progress_bar
@@ -49,6 +49,14 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--ablations", action="store_true",
                    help="also score PATERN⁺ with each deviation from the paper undone: rule=paper, no feature "
                         "guard, no keep_familiar, no f_pro jitter (a row each)")
+    e.add_argument("--supplement", type=float, metavar="SECONDS",
+                   help="also score PATERN⁺ adapted on its deployments plus, per novel terrain of each environment, "
+                        "one unlabelled walk this long recorded away from the scored route (the paper's "
+                        "supplementary data; its own row, PATERN⁺ (deployments + SECONDS s))")
+    e.add_argument("--rounds", type=int, metavar="K",
+                   help=f"adaptation rounds (1-{MAX_ROUNDS}; default 1): round k's PATERN⁺ is deployed, its runs "
+                        "recorded, and round k+1 adapts on every deployment so far (a row each; a round whose "
+                        "deployments hold nothing novel to it ends the rounds: later rows repeat it)")
     e.add_argument("--cost-backend", choices=COST_BACKENDS, default="torch",
                    help="the learned methods' cost maps in the scored trials: torch (default, the model) or onnx "
                         "(each model exported with `workbench export` to WORK/exports/ and run in onnxruntime)")
@@ -80,7 +88,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     worlds and score it against the human reference path: mean Hausdorff distance (Table I) and preference-aligned
     percentage (Table II)."""
     from ..evaluate.run import EvaluateConfig, cells, evaluate, quick
-    from ..evaluate.tables import format_tables, summary, to_csv
+    from ..evaluate.tables import format_adaptations, format_tables, summary, to_csv
 
     if args.trail:
         return _cmd_trail(args)
@@ -93,8 +101,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise WorkbenchError(f"unknown method(s) {', '.join(bad) or '(none given)'}; choose from {', '.join(METHODS)}")
     if args.paper_tables and args.methods != ",".join(METHODS):
         raise WorkbenchError("--paper-tables runs every method; drop --methods")
-    if (args.ablations or args.adapt_world_seed is not None) and "patern+" not in methods:
-        raise WorkbenchError("--ablations and --adapt-world-seed add PATERN⁺ rows; include patern+ in --methods")
+    if (args.ablations or args.adapt_world_seed is not None or args.supplement is not None or args.rounds) \
+            and "patern+" not in methods:
+        raise WorkbenchError("--ablations, --adapt-world-seed, --supplement and --rounds add PATERN⁺ rows; include "
+                             "patern+ in --methods")
+    if args.supplement is not None and not 0 < args.supplement <= 600:
+        raise WorkbenchError(f"--supplement must be 0-600 s, not {args.supplement:g}")
     if not cells(envs, methods):
         raise WorkbenchError("nothing to run: PATERN⁺ is not evaluated in environment 1 (nothing there is novel)")
     for opt, suffix in (("json", ".json"), ("csv", ".csv"), ("rrd", ".rrd")):
@@ -118,6 +130,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     cfg = EvaluateConfig(seed=args.seed, world_seed=args.world_seed, adapt_world_seed=args.adapt_world_seed,
                          ablations=args.ablations, cost_backend=args.cost_backend)
     cfg = quick(cfg) if args.quick else cfg
+    if args.rounds is not None:
+        cfg = replace(cfg, rounds=args.rounds)
+    if args.supplement is not None:
+        cfg = replace(cfg, suite=replace(cfg.suite, supplement_s=args.supplement))
     if args.trials is not None:
         cfg = replace(cfg, trials=args.trials)
     cfg.validate()
@@ -155,7 +171,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         recorder.close()
     s = summary(results)
     names = {CROSS_WORLD: f"PATERN⁺ adapted in world {args.adapt_world_seed}"}
+    if (args.rounds or 1) > 1:
+        names["patern+"] = "PATERN⁺ round 1"
+    if args.supplement is not None:  # both rows say which data they adapted on
+        names.update({"patern+": "PATERN⁺ (deployments)", SUPPLEMENT: f"PATERN⁺ (deployments + {args.supplement:g} s)"})
     print(format_tables(s, quick=args.quick, names=names))
+    adaptations = format_adaptations(provenance["models"])
+    if adaptations:
+        print("What each PATERN⁺ adapted on and how well it ranks (u_vis pairs ranked as the operator would)")
+        print(adaptations)
     if log is not None:
         log(f"{sum(len(v) for v in results.trials.values())} trials in {provenance['wall_s']:.0f} s "
             f"(recordings, datasets and models in {args.work})")
@@ -177,7 +201,8 @@ def _cmd_trail(args: argparse.Namespace) -> int:
     from ..evaluate.trail_run import TRAIL_METHODS, TrailEvalConfig, evaluate_trail, format_trail, quick
     from ..sim.trail import Trail, TrailConfig
 
-    for opt in ("paper_tables", "ablations", "env", "lighting", "csv", "trials", "adapt_world_seed"):
+    for opt in ("paper_tables", "ablations", "env", "lighting", "csv", "trials", "adapt_world_seed", "supplement",
+                "rounds"):
         if getattr(args, opt) not in (None, False):
             raise WorkbenchError(f"--{opt.replace('_', '-')} is not for --trail")
     if args.world_seed != 0:

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..adapt.choices import BALANCE, DEFAULT_BALANCE, DEFAULT_NOVEL_SPLIT, NOVEL_SPLITS
 from ..devices import DEVICES, resolve_device
 from ..errors import WorkbenchError
 from ..files import check_out, write_text
@@ -53,6 +54,12 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                    help="extrapolate within μ alone, without checking the features (the paper's rule has none)")
     a.add_argument("--no-keep-familiar", action="store_true",
                    help="retrain on the extrapolated novel samples only, not the new logs' familiar ones")
+    a.add_argument("--balance", choices=BALANCE, default=DEFAULT_BALANCE,
+                   help="retraining's triplets and ranking pairs: clusters (default; each known terrain and each "
+                        "extrapolated cluster drawn equally often) or none (samples uniformly, the paper)")
+    a.add_argument("--novel-split", choices=NOVEL_SPLITS, default=DEFAULT_NOVEL_SPLIT,
+                   help="extrapolated clusters in retraining: train (default; every sample trains, validation stays "
+                        "on the known terrains) or stretches (the ordinary 75/25 rule with its guard)")
     a.add_argument("--heldout", nargs="+", metavar="DATASET",
                    help="labeled datasets adaptation never sees: both models are measured on them (needs --truth)")
     a.add_argument("--truth", metavar="PREFS.toml",
@@ -130,7 +137,8 @@ def cmd_adapt(args: argparse.Namespace) -> int:
     if not args.threshold > 0:
         raise WorkbenchError(f"--threshold must be positive, not {args.threshold}")
     cfg = AdaptConfig(mu=args.threshold, seed=args.seed, rule=args.rule, feature_guard=not args.no_feature_guard,
-                      keep_familiar=not args.no_keep_familiar, device=resolve_device(args.device))
+                      keep_familiar=not args.no_keep_familiar, device=resolve_device(args.device),
+                      balance=args.balance, novel_split=args.novel_split)
     with full_verification(not args.no_verify):
         plus, report = adapt(args.model, args.known, args.novel, cfg, log=None if args.quiet else _log,
                              retrain=not args.dry_run,

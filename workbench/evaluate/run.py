@@ -21,7 +21,7 @@ from ..models.preferences import Preferences
 from ..plan.costmap import CostBackend
 from .closed_loop import LoopConfig, StepRecorder, run_trial
 from .metrics import TrialMetrics, trial_metrics
-from .names import ABLATIONS, COST_BACKENDS, CROSS_WORLD
+from .names import ABLATIONS, COST_BACKENDS, CROSS_WORLD, MAX_ROUNDS, SUPPLEMENT, round_row
 from .reference import ReferenceConfig
 from .suite import Suite, SuiteConfig
 from .tables import ENVS, METHODS, Results
@@ -36,6 +36,8 @@ class EvaluateConfig:
     # Also score PATERN⁺ adapted on deployments in the world of this seed (a held-out world: its own row).
     adapt_world_seed: int | None = None
     ablations: bool = False  # also score PATERN⁺ with each deviation from the paper undone (its own rows)
+    # Adaptation rounds: round k's PATERN⁺ adapts on PATERN⁻'s deployments and those of rounds 1 … k-1 (a row each).
+    rounds: int = 1
     route_fraction: float = 1.0  # start at most this fraction from the end of each route (1: the full route)
     # The scored trials' cost maps: "torch" (the model) or "onnx" (its `workbench export` artifact in onnxruntime,
     # written to WORK/exports/). PATERN⁻'s deployments that PATERN⁺ adapts on always drive in torch.
@@ -53,6 +55,8 @@ class EvaluateConfig:
             raise WorkbenchError(f"cost backend must be one of {', '.join(COST_BACKENDS)}, not {self.cost_backend!r}")
         if self.world_seed < 0 or (self.adapt_world_seed is not None and self.adapt_world_seed < 0):
             raise WorkbenchError("world_seed and adapt_world_seed must be non-negative")
+        if not 1 <= self.rounds <= MAX_ROUNDS:
+            raise WorkbenchError(f"rounds must be 1-{MAX_ROUNDS}, not {self.rounds}")
         if self.adapt_world_seed == self.world_seed:
             raise WorkbenchError(f"adapt_world_seed {self.adapt_world_seed} is the world evaluated; give another")
         self.loop.validate()
@@ -64,10 +68,11 @@ def quick(cfg: EvaluateConfig) -> EvaluateConfig:
     return replace(cfg, trials=1, route_fraction=0.6, suite=replace(cfg.suite, walk_s=10.0, heldout_s=6.0))
 
 
-def cells(envs: list[str], methods: list[str], ablations: bool = False, cross_world: bool = False
-          ) -> list[tuple[str, str]]:
+def cells(envs: list[str], methods: list[str], ablations: bool = False, cross_world: bool = False,
+          supplement: bool = False, rounds: int = 1) -> list[tuple[str, str]]:
     """(env, row) to run; PATERN⁺ rows are not run in environment 1, which has nothing novel (as in the paper)."""
-    extra = ([*ABLATIONS] if ablations else []) + ([CROSS_WORLD] if cross_world else [])
+    extra = [round_row(k) for k in range(2, rounds + 1)] + ([*ABLATIONS] if ablations else []) + \
+        ([CROSS_WORLD] if cross_world else []) + ([SUPPLEMENT] if supplement else [])
     rows = methods + (extra if "patern+" in methods else [])
     return [(e, m) for e in envs for m in rows if not (m.startswith("patern+") and e == "1")]
 
@@ -85,7 +90,7 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
     if unknown:
         raise WorkbenchError(f"unknown method or environment: {', '.join(unknown)}")
     cross = cfg.adapt_world_seed is not None
-    todo = cells(envs, methods, cfg.ablations, cross)
+    todo = cells(envs, methods, cfg.ablations, cross, cfg.suite.supplement_s > 0, cfg.rounds)
     if cfg.cost_backend == "onnx":
         require_onnx()  # before any work
     t0 = time.perf_counter()

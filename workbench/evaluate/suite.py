@@ -4,6 +4,7 @@ terrains for the supervised baselines, and PATERN⁻'s own closed-loop runs in e
 
 from __future__ import annotations
 
+import functools
 import json
 import shutil
 from collections.abc import Callable
@@ -31,8 +32,8 @@ from ..records import RecordError, from_json, to_json
 from ..sim.scenarios import scenario
 from ..sim.simulate import SimConfig, simulate
 from .closed_loop import LoopConfig
-from .deploy import deploy
-from .names import ABLATIONS, DEGENERATE_SPREAD
+from .deploy import deploy, off_route_walk
+from .names import ABLATIONS, DEGENERATE_SPREAD, ROUNDS, SUPPLEMENT, round_row
 from .worlds import ENV_SCENARIOS, EvalWorld
 
 
@@ -49,8 +50,12 @@ ABLATION_SETTINGS: dict[str, tuple[dict, bool]] = {
     "patern+/no_guard": ({"feature_guard": False}, False),
     "patern+/no_familiar": ({"keep_familiar": False}, False),
     "patern+/no_jitter": ({}, True),
+    "patern+/balance=none": ({"balance": "none"}, False),
+    "patern+/novel_split=stretches": ({"novel_split": "stretches"}, False),
+    SUPPLEMENT: ({}, False),  # PATERN⁺'s settings; its sources add the supplementary walks
+    **{row: ({}, False) for row in ROUNDS},  # PATERN⁺'s settings; its sources add the earlier rounds' deployments
 }
-assert set(ABLATION_SETTINGS) == {"patern+", *ABLATIONS}
+assert set(ABLATION_SETTINGS) == {"patern+", SUPPLEMENT, *ROUNDS, *ABLATIONS}
 
 
 @dataclass(frozen=True)
@@ -58,7 +63,15 @@ class SuiteConfig:
     seed: int = 0  # walks, deployments, training and adaptation derive from it
     walk_s: float = 20.0  # labeled daytime walk on each novel terrain, s (the paper added 8 trajectories each)
     deployments: int = 2  # PATERN⁻'s closed-loop runs per environment that PATERN⁺ adapts on
+    # Each deployment's recording starts with the robot standing this long at its start, as a driver records it
+    # (placed, standing, then walking): the first metres keep their 2 s of IMU history and earlier camera views.
+    standstill_s: float = 3.0
     heldout_s: float = 10.0  # fresh labeled walk per terrain of an environment, in its lighting: out-of-sample
+    # The paper's supplementary data (its trail: "approximately five minutes of combined additional data"): per
+    # novel terrain of an environment, one unlabelled walk this long in its lighting, recorded away from the scored
+    # route (in the terrain's own scenario, after `standstill_s` of standing); the `patern+/supplement` row adapts
+    # on it beside the deployments.
+    supplement_s: float = 0.0
 
 
 class Suite:
@@ -114,7 +127,7 @@ class Suite:
                 model = {"rca": self._rca, "fully_supervised": self._supervised}[method]()
             self.provenance.setdefault(name, {}).update(self._spread(model))
             self._models[name] = model
-            self.folders[name] = Path(self.model_path) if method == "patern-" else self.work / "models" / name
+            self.folders.setdefault(name, Path(self.model_path) if method == "patern-" else self.work / "models" / name)
         return self._models[name]
 
     @staticmethod
@@ -150,13 +163,24 @@ class Suite:
     def _adapted(self, name: str, method: str, world: EvalWorld) -> PaternModel:
         settings, no_jitter = ABLATION_SETTINGS[method]
         deployments = self._deployments(world)
-        sources = [d["recording"] for d in deployments]
-        heldout = [str(p) for p in self._heldout(world)]
+        k = int(method.split("=")[1]) if method in ROUNDS else 1
+        for r in range(1, k):  # each earlier round's PATERN⁺ deployed, its runs recorded and aggregated
+            deployments += self._deployments(world, round_row(r))
+        if k > 1 and not self._still_novel(round_row(k - 1), world, deployments[-self.cfg.deployments:]):
+            self.log(f"{name}: nothing in round {k - 1}'s deployments is novel to it; round {k} is round {k - 1}")
+            prev = self.model(round_row(k - 1), world)
+            assert prev is not None
+            self.provenance[name] = {**self.provenance[self.name(round_row(k - 1), world)], "stopped_early": True}
+            self.folders[name] = self.folders[self.name(round_row(k - 1), world)]
+            return prev
+        supplement = self._supplement(world) if method == SUPPLEMENT else []
+        sources = [d["recording"] for d in deployments] + [w["recording"] for w in supplement]
+        heldout = [str(p) for p in self.heldout(world)]
         base_path = self._no_jitter_base() if no_jitter else self.model_path
         cfg = AdaptConfig(seed=self.cfg.seed, **settings)
         report_path = self.work / "models" / f"{name}.report.json"
         novel = sorted(set(world.sim.world.terrains) - self.known_terrains)
-        walked = {t: round(sum(d["walked_m"].get(t, 0.0) for d in deployments), 2) for t in novel}
+        walked = {t: round(sum(d["walked_m"].get(t, 0.0) for d in deployments + supplement), 2) for t in novel}
         for t, m in walked.items():
             if m == 0:
                 self.log(f"{name}: PATERN⁻ never set foot on the novel terrain {t} in its {len(deployments)} "
@@ -185,10 +209,13 @@ class Suite:
         in_sample = {"metrics_before": report.metrics_before, "metrics_after": report.metrics_after}
         self.provenance[name] = {
             "adapted_in": {"env": world.key, "world_seed": world.world_seed}, "deployments": deployments,
+            "supplement": supplement,
             "novel_walked_m": walked, "retrained": bool(report.retrained),
             "clusters": [{"name": c.name, "n_samples": c.n_samples, "decision": c.decision,
-                          "decided_by": c.decided_by, "assigned_terrain": c.assigned_terrain}
+                          "decided_by": c.decided_by, "assigned_terrain": c.assigned_terrain, "seconds": c.seconds,
+                          "metres": c.metres, "n_train": c.n_train, "n_val": c.n_val, "n_dropped": c.n_dropped}
                          for c in report.clusters],
+            "warnings": report.warnings,
             "novel_fraction_by_signal": [{"source": s.source, "novel_fraction": s.novel_fraction,
                                           "novel_fraction_by_signal": s.novel_fraction_by_signal}
                                          for s in report.per_source],
@@ -218,7 +245,7 @@ class Suite:
         return [self._labeled_walk(self.work / "walks", t, "day", self.cfg.walk_s, self.cfg.seed + 100 + i)
                 for i, t in enumerate(novel)]
 
-    def _heldout(self, world: EvalWorld) -> list[Path]:
+    def heldout(self, world: EvalWorld) -> list[Path]:
         """A fresh labeled walk on each terrain of `world` in its lighting, on seeds nothing else uses: the
         out-of-sample check of what adaptation learned."""
         if self.cfg.heldout_s <= 0:
@@ -237,21 +264,56 @@ class Suite:
                   lambda: ingest([rec], ds, ingest_config_of(self.base), Labels(terrain=terrain), force=True))
         return ds
 
-    def _deployments(self, world: EvalWorld) -> list[dict]:
-        """PATERN⁻'s closed-loop runs in `world`, each written as a recording, on seeds the scored trials do
-        not use (the trials are scored on other starts and sensor noise)."""
-        return [self._deployment(world, j) for j in range(self.cfg.deployments)]
-
-    def _deployment(self, world: EvalWorld, j: int) -> dict:
+    def _supplement(self, world: EvalWorld) -> list[dict]:
+        """One unlabelled walk of `supplement_s` per novel terrain of `world`, in its lighting, in the terrain's
+        own scenario (never the scored route), on seeds nothing else uses; with the metres it walked per terrain."""
+        if self.cfg.supplement_s <= 0:
+            raise WorkbenchError("the supplement row needs a supplement length (--supplement SECONDS > 0)")
         env = list(ENV_SCENARIOS).index(world.key)
-        seed = int(np.random.SeedSequence([self.cfg.seed, 7919, env, j]).generate_state(1)[0])
-        rec = self.work / "deployments" / f"env{world.key}-world{world.world_seed}-{j}.mcap"
+        out = []
+        for i, t in enumerate(sorted(set(world.sim.world.terrains) - self.known_terrains)):
+            seed = self.cfg.seed + 9000 + 100 * env + i
+            rec = self.work / "supplement" / f"{t}-{world.lighting}-{seed}-{self.cfg.supplement_s:g}s.mcap"
+            meta = rec.with_suffix(".json")
+            self.once(rec, {"supplement": t, "lighting": world.lighting, "s": self.cfg.supplement_s, "seed": seed,
+                            "standstill_s": self.cfg.standstill_s},
+                      functools.partial(self._walk_off_route, t, world.lighting, seed, rec, meta))
+            out.append(json.loads(meta.read_text()))
+        return out
+
+    def _walk_off_route(self, terrain: str, lighting: str, seed: int, rec: Path, meta: Path) -> None:
+        walk = off_route_walk(terrain, lighting, seed, rec, seconds=self.cfg.supplement_s,
+                              standstill_s=self.cfg.standstill_s)
+        write_text(meta, json.dumps(walk, indent=1) + "\n")
+
+    def _deployments(self, world: EvalWorld, driver: str = "patern-") -> list[dict]:
+        """`driver`'s closed-loop runs in `world` (PATERN⁻'s, or an adaptation round's PATERN⁺), each written as
+        a recording, on seeds the scored trials do not use (the trials are scored on other starts and noise)."""
+        return [self._deployment(world, j, driver) for j in range(self.cfg.deployments)]
+
+    def _deployment(self, world: EvalWorld, j: int, driver: str = "patern-") -> dict:
+        env = list(ENV_SCENARIOS).index(world.key)
+        k = 0 if driver == "patern-" else (int(driver.split("=")[1]) if driver in ROUNDS else 1)
+        seed = int(np.random.SeedSequence([self.cfg.seed, 7919, env, j] + ([k] if k else [])).generate_state(1)[0])
+        tag = f"-round{k}" if k else ""
+        rec = self.work / "deployments" / f"env{world.key}-world{world.world_seed}{tag}-{j}.mcap"
         meta = rec.with_suffix(".json")
+        model = self.base if driver == "patern-" else self.model(driver, world)
+        assert model is not None  # a learned driver
+        extra = {"driver": driver, "driver_sha256": sha256(self.folders[self.name(driver, world)])} if k else {}
         self.once(rec, {"deployment": world.key, "world_seed": world.world_seed, "j": j, "seed": seed,
-                        "start": world.start, "loop": asdict(self.loop)},
-                  lambda: write_text(meta, json.dumps(deploy(world, self.base, seed, self.loop, rec).to_json(),
-                                                        indent=1) + "\n"))
+                        "start": world.start, "loop": asdict(self.loop), **extra},
+                  lambda: write_text(meta, json.dumps({**deploy(world, model, seed, self.loop, rec,
+                                                                self.cfg.standstill_s).to_json(), "driver": driver},
+                                                      indent=1) + "\n"))
         return json.loads(meta.read_text())
+
+    def _still_novel(self, driver: str, world: EvalWorld, deployments: list[dict]) -> bool:
+        """Whether `driver`'s own deployments hold samples that are visually novel to it (a dry-run adapt)."""
+        folder = str(self.folders[self.name(driver, world)])
+        _, report = adapt(folder, self.known, [d["recording"] for d in deployments], AdaptConfig(seed=self.cfg.seed),
+                          retrain=False)
+        return report.n_flagged > 0
 
     # -- caching
     def _key(self, extra: dict) -> str:

@@ -114,6 +114,30 @@ def format_tables(summary: dict, quick: bool = False, names: dict | None = None)
     return "\n\n".join("\n".join(p) for p in parts) + "\n"
 
 
+def format_adaptations(models: dict) -> str:
+    """Per adapted model of the provenance: what it adapted on and learned, its u_vis ranking accuracy in-sample
+    (on the samples it labeled itself) beside out-of-sample (fresh labeled walks, the operator's true ranking)."""
+    rows = [["PATERN⁺ model", "novel m walked", "trained on (cluster: samples)", "in-sample acc",
+             "out-of-sample acc (before -> after)"]]
+    for name, p in models.items():
+        if "adapted_in" not in p:
+            continue
+        ins = (p.get("metrics_in_sample") or {}).get("metrics_after") or {}
+        oos = p.get("metrics_out_of_sample") or {}
+
+        def acc(m: dict | None) -> str:
+            v = (m or {}).get("rank_acc_vis")
+            return "-" if v is None else f"{v:.2f}"
+        walked = ", ".join(f"{t} {m:.1f}" for t, m in p.get("novel_walked_m", {}).items()) or "-"
+        trained = ", ".join(f"{c['name']}: {c.get('n_train') or 0}" for c in p.get("clusters", [])
+                            if c.get("assigned_terrain")) or "nothing"
+        rows.append([name, walked, trained, acc(ins), f"{acc(oos.get('before'))} -> {acc(oos.get('after'))}"])
+    if len(rows) == 1:
+        return ""
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join(" | ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows) + "\n"
+
+
 def to_csv(results: Results) -> str:
     """One row per trial, in table order (method, env) then trial index."""
     buf = io.StringIO()

@@ -70,6 +70,13 @@ class ClusterReport:
     reason: str = ""
     # The test that decided ("mu", "feature_guard", "mu+feature_guard") or "operator"; absent before 0.1
     decided_by: str = ""
+    # What the cluster amounts to and where its samples went in retraining (absent in older models): seconds
+    # of its time ranges, metres (samples × the ingest's sample spacing), and the retraining split's share.
+    seconds: float | None = None
+    metres: float | None = None
+    n_train: int | None = None
+    n_val: int | None = None
+    n_dropped: int | None = None  # by the split's guard (windows overlapping validation)
 
 
 @dataclass
@@ -145,6 +152,8 @@ class Adaptation:
     seed: int = 0  # of clustering and retraining (absent before `label`: adapt's default)
     base_sha256: str | None = None  # of the base model's folder (absent before `label`)
     answers: list[OperatorAnswer] = field(default_factory=list)  # the operator's, in the order given
+    balance: str = "none"  # retraining's sampling (absent before it was selectable: uniform, the paper's)
+    novel_split: str = "stretches"  # (absent before it was selectable: the ordinary rule)
 
 
 @dataclass

@@ -13,7 +13,9 @@ import torch
 from torch import nn
 
 from .. import __version__
+from ..adapt.choices import BALANCE
 from ..datasets.patch_store import Patches
+from ..errors import WorkbenchError
 from . import metrics as M
 from .meta import Metrics, ModelMeta, TrainingRecord
 from .model import PaternModel
@@ -42,6 +44,15 @@ class TrainConfig:
     threads: int = 2  # torch CPU threads; fixed so that the same seed gives the same weights
     feature_noise: float = 0.3  # augmentation of f_pro's inputs, in standard deviations of each feature
     device: str = "cpu"  # where the networks train: cpu | cuda (a CLI's "auto" is resolved before this)
+    # How triplet anchors and ranking pairs are drawn: "none", uniformly over samples (the paper), or "clusters",
+    # each label (every terrain, and every cluster adaptation extrapolated, as its own) equally often, so that a
+    # cluster of a few metres among hundreds of known samples is heard (a deviation: `adapt --balance`).
+    balance: str = "none"
+
+    def __post_init__(self) -> None:
+        if self.balance not in BALANCE:
+            raise WorkbenchError(f"balance must be one of {', '.join(BALANCE)}, not {self.balance!r}")
+
 
 
 def config_of(meta: ModelMeta) -> TrainConfig:
@@ -66,13 +77,18 @@ class TrainingData:
     time_s: np.ndarray  # (N,)
 
 
-def split(data: TrainingData, cfg: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
+def split(data: TrainingData, cfg: TrainConfig, train_only: np.ndarray | None = None
+          ) -> tuple[np.ndarray, np.ndarray]:
     """Train / validation indices: the last `val_fraction` of every contiguous same-terrain stretch of each
-    source is validation, and train samples within `guard_s` before it are left out."""
+    source is validation, and train samples within `guard_s` before it are left out. Samples where the mask
+    `train_only` is set all train and take no part in the stretches (adaptation's extrapolated clusters: a few
+    metres of a terrain, which the ordinary rule could leave with no training sample at all)."""
     train: list[int] = []
     val: list[int] = []
-    for s in np.unique(data.source):
-        idx = np.flatnonzero(data.source == s)
+    keep = np.zeros(len(data.labels), bool) if train_only is None else np.asarray(train_only, bool)
+    train.extend(np.flatnonzero(keep).tolist())
+    for s in np.unique(data.source[~keep]):
+        idx = np.flatnonzero((data.source == s) & ~keep)
         idx = idx[np.argsort(data.time_s[idx], kind="stable")]
         labels = data.labels[idx]
         starts = np.flatnonzero(np.concatenate([[True], labels[1:] != labels[:-1]]))
@@ -95,10 +111,35 @@ def _pick_view(views: np.ndarray, idx: np.ndarray, rng: np.random.Generator) -> 
     return np.argmax(r, axis=1)
 
 
-def _triplets(labels: np.ndarray, idx: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
-    """(anchor, positive, negative) sample indices from `idx`: positive of the anchor's terrain, negative not."""
+def label_weights(labels: np.ndarray) -> np.ndarray:
+    """Per item, a probability that gives every label the same total: 1 / (labels × its count)."""
+    _, inverse, counts = np.unique(labels, return_inverse=True, return_counts=True)
+    return 1.0 / (len(counts) * counts[inverse])
+
+
+def _members(by: dict[str, np.ndarray], names: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One member of `by[name]`, uniformly, for each name of `names`."""
+    out = np.empty(len(names), int)
+    for t, members in by.items():
+        at = np.flatnonzero(names == t)
+        out[at] = members[rng.integers(0, len(members), len(at))]
+    return out
+
+
+def _triplets(labels: np.ndarray, idx: np.ndarray, rng: np.random.Generator,
+              balance: str = "none") -> tuple[np.ndarray, ...]:
+    """(anchor, positive, negative) sample indices from `idx`: positive of the anchor's terrain, negative not.
+    `balance="clusters"`: as many triplets as samples, the anchor's label and the negative's (another) drawn
+    uniformly over the labels, each sample uniformly within its label."""
     lab = labels[idx]
     by = {t: idx[lab == t] for t in np.unique(lab)}
+    if balance == "clusters" and len(by) > 1:
+        names = np.array(list(by), dtype=object)
+        a = rng.integers(0, len(names), len(idx))
+        r = rng.integers(0, len(names) - 1, len(idx))
+        anchors = _members(by, names[a], rng)
+        pos = _members(by, names[a], rng)
+        return anchors, pos, _members(by, names[r + (r >= a)], rng)
     anchors = rng.permutation(idx)
     pos = np.array([rng.choice(by[labels[a]]) for a in anchors])
     others = {t: idx[lab != t] for t in by}
@@ -176,7 +217,7 @@ def train_visual(model: PaternModel, data: TrainingData, tr: np.ndarray, va: np.
         embs = [_embedded(model, data, x, v, dev) for x, v in zip(va_trip, va_views)]
         return float(loss(*embs))
 
-    return _fit(model.f_vis, step, val, lambda e: _batches(np.stack(_triplets(data.labels, tr, rng), 1),
+    return _fit(model.f_vis, step, val, lambda e: _batches(np.stack(_triplets(data.labels, tr, rng, cfg.balance), 1),
                 cfg.batch_vis, rng), cfg.lr_vis, cfg, "f_vis", log)
 
 
@@ -206,15 +247,22 @@ def train_proprio(model: PaternModel, data: TrainingData, x: np.ndarray, tr: np.
                 cfg.batch_pro, rng), cfg.lr_pro, cfg, "f_pro", log)
 
 
-def _rank_pairs(ranks: np.ndarray, n_pairs: int, rng: np.random.Generator) -> np.ndarray:
-    i = rng.integers(0, len(ranks), n_pairs)
-    j = rng.integers(0, len(ranks), n_pairs)
+def _rank_pairs(ranks: np.ndarray, n_pairs: int, rng: np.random.Generator,
+                weights: np.ndarray | None = None) -> np.ndarray:
+    """Row pairs (i, j), i ≠ j: uniform, or each end drawn with `weights` (label-balanced)."""
+    if weights is None:
+        i = rng.integers(0, len(ranks), n_pairs)
+        j = rng.integers(0, len(ranks), n_pairs)
+    else:
+        i, j = rng.choice(len(ranks), n_pairs, p=weights), rng.choice(len(ranks), n_pairs, p=weights)
     return np.stack([i, j], 1)[i != j]
 
 
 def train_utility_vis(model: PaternModel, phi_tr: np.ndarray, r_tr: np.ndarray, phi_va: np.ndarray,
-                      r_va: np.ndarray, cfg: TrainConfig, rng: np.random.Generator, log=None) -> dict:
-    """Zucker et al.'s margin ranking: u(better) ≥ u(worse) + margin; equal ranks pulled together."""
+                      r_va: np.ndarray, cfg: TrainConfig, rng: np.random.Generator, log=None,
+                      labels_tr: np.ndarray | None = None) -> dict:
+    """Zucker et al.'s margin ranking: u(better) ≥ u(worse) + margin; equal ranks pulled together. With
+    `cfg.balance="clusters"`, the training pairs are drawn label-balanced over `labels_tr` (per row)."""
     dev = torch.device(cfg.device)
     zt, zv = torch.from_numpy(phi_tr).to(dev), torch.from_numpy(phi_va).to(dev)
     rt, rv = torch.from_numpy(r_tr).to(dev), torch.from_numpy(r_va).to(dev)
@@ -237,8 +285,9 @@ def train_utility_vis(model: PaternModel, phi_tr: np.ndarray, r_tr: np.ndarray, 
         return float(pair_loss(zv, rv, va_pairs))
 
     n_pairs = 8 * len(r_tr)
-    return _fit(model.u_vis, step, val, lambda e: _batches(_rank_pairs(r_tr, n_pairs, rng), cfg.batch_utility * 8, rng),
-                cfg.lr_utility, cfg, "u_vis", log, cfg.utility_epochs)
+    w = label_weights(labels_tr) if cfg.balance == "clusters" and labels_tr is not None else None
+    return _fit(model.u_vis, step, val, lambda e: _batches(_rank_pairs(r_tr, n_pairs, rng, w), cfg.batch_utility * 8,
+                rng), cfg.lr_utility, cfg, "u_vis", log, cfg.utility_epochs)
 
 
 def train_utility_pro(model: PaternModel, phi_pro: np.ndarray, target: np.ndarray, tr: np.ndarray, va: np.ndarray,
@@ -260,15 +309,16 @@ def train_utility_pro(model: PaternModel, phi_pro: np.ndarray, target: np.ndarra
 
 
 def train(data: TrainingData, meta: ModelMeta, cfg: TrainConfig, *, log: Callable[[str], None] | None = None,
-          arch: Architecture | None = None, base: PaternModel | None = None) -> PaternModel:
+          arch: Architecture | None = None, base: PaternModel | None = None,
+          train_only: np.ndarray | None = None) -> PaternModel:
     """PATERN⁻ from labeled data and the operator's ranking (`meta.preferences`; `meta` also carries the
     provenance). With `base` (adaptation, PATERN⁺): f_pro and the feature normalisation of `base` are kept, and
-    f_vis, u_vis and u_pro are trained anew on `data`."""
+    f_vis, u_vis and u_pro are trained anew on `data`. `train_only`: samples that train whatever `split` says."""
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     torch.use_deterministic_algorithms(True)
     rng = np.random.default_rng(cfg.seed)
-    tr, va = split(data, cfg)
+    tr, va = split(data, cfg, train_only)
     if base is None:
         arch = arch or Architecture()
         mean = data.features[tr].mean(0)
@@ -294,7 +344,8 @@ def train(data: TrainingData, meta: ModelMeta, cfg: TrainConfig, *, log: Callabl
     tv = np.flatnonzero(data.views[tr].ravel())
     phi_tr = phi_views[tr].reshape(-1, phi_views.shape[-1])[tv]
     r_tr = np.repeat(ranks[tr], data.views.shape[1])[tv]
-    history["u_vis"] = train_utility_vis(model, phi_tr, r_tr, phi_all[va], ranks[va], cfg, rng, log)
+    l_tr = np.repeat(data.labels[tr], data.views.shape[1])[tv]
+    history["u_vis"] = train_utility_vis(model, phi_tr, r_tr, phi_all[va], ranks[va], cfg, rng, log, l_tr)
     u = model.utility_vis(phi_views.reshape(-1, phi_views.shape[-1])).reshape(data.views.shape)
     u_target = (u * data.views).sum(1) / np.maximum(data.views.sum(1), 1)
     phi_pro = model.embed_features(data.features)

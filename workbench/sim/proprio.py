@@ -69,7 +69,9 @@ def simulate_proprio(traj: Trajectory, labels: np.ndarray, table: list[TerrainPh
     p = _param_tracks(labels, table, rate)
     w = _weights(labels, len(table), rate)
     v, phase, t = traj.speed, traj.gait_phase, traj.t
-    speed_gain = 0.25 + v
+    standing = np.zeros(n, bool) if traj.standing is None else traj.standing
+    # A standing robot excites no surface vibration (it walks over nothing); walking, it grows with speed.
+    speed_gain = np.where(standing, 0.0, 0.25 + v)
 
     # Surface vibration: each terrain's own spectrum, damped by its compliance, blended by presence.
     vib = np.zeros((n, 5))
@@ -121,8 +123,8 @@ def simulate_proprio(traj: Trajectory, labels: np.ndarray, table: list[TerrainPh
     theta = phase[:, None] + LEG_PHASE[None, :]
     leg_step = np.floor((theta + np.pi / 2) / (2 * np.pi)).astype(int) * 2 + (LEG_PHASE[None, :] > 0)
     leg_step = np.clip(leg_step, 0, n_steps - 1)
-    stance = np.cos(theta) > -0.1
-    lift = np.clip(-np.cos(theta) - 0.1, 0, None) ** 1.5
+    stance = (np.cos(theta) > -0.1) | standing[:, None]  # standing: every foot down
+    lift = np.where(standing[:, None], 0.0, np.clip(-np.cos(theta) - 0.1, 0, None) ** 1.5)
     legs = np.arange(4)[None, :]
     sink = np.clip(p["sink_mean"][:, None] + p["sink_std"][:, None] * sink_draw[leg_step, legs], 0, None)
     hold = p["foothold_var"][:, None, None] * foothold[leg_step, legs]
@@ -150,6 +152,7 @@ def simulate_proprio(traj: Trajectory, labels: np.ndarray, table: list[TerrainPh
     ground_mu = np.where(stance, p["mu"][:, None] * (1 + 0.04 * mu_draw[leg_step, legs]), 0.0)
     time_in_stance = np.mod(theta + np.pi / 2 + 0.1, 2 * np.pi) / (2 * np.pi)
     slip_mag = p["slip"][:, None] * (1 + 0.3 * np.abs(mu_draw[leg_step, legs])) * np.where(stance, time_in_stance, 0)
+    slip_mag = np.where(standing[:, None], 0.0, slip_mag)  # a foot that does not push does not slip
     slip_dist = np.stack([slip_mag, 0.3 * slip_mag * np.sign(hold[..., 0]), np.zeros_like(slip_mag)], 2)
     slip_vel = np.gradient(slip_dist, dt, axis=0) + 0.003 * rng.standard_normal((n, 4, 3))
     tilt = 2.0 * p["foothold_var"][:, None, None] * normal_draw[leg_step, legs]

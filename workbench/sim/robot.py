@@ -31,6 +31,8 @@ class Trajectory:
     speed: np.ndarray  # forward speed, m/s
     yaw_rate: np.ndarray  # rad/s
     gait_phase: np.ndarray  # stride phase, rad, increasing
+    # Where the robot stands still, all four feet down (a log's first seconds, before it walks); None: nowhere.
+    standing: np.ndarray | None = None
 
     def at(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Interpolated (x, y, yaw) at times `t`."""
@@ -117,3 +119,34 @@ def from_commands(start: tuple[float, float, float], commands: np.ndarray, dt: f
     yaw = start[2] + np.concatenate([[0.0], np.cumsum(w[:-1]) / cfg.master_rate_hz])
     t = np.arange(len(v)) / cfg.master_rate_hz
     return _finish(t, yaw, v, start, cfg)
+
+
+def stand_first(traj: Trajectory, seconds: float, cfg: RobotConfig) -> Trajectory:
+    """`traj` after `seconds` of standing at its start, as a driver records a robot that is placed, stands, then
+    walks: the walk's first metres then have the IMU history and earlier camera views the later ones have."""
+    n = int(round(seconds * cfg.master_rate_hz))
+    if n <= 0:
+        return traj
+    t = np.concatenate([np.arange(n) / cfg.master_rate_hz, traj.t + n / cfg.master_rate_hz])
+
+    def hold(a: np.ndarray, value: float) -> np.ndarray:
+        return np.concatenate([np.full(n, value), a])
+
+    before = np.zeros(len(traj.t), bool) if traj.standing is None else traj.standing
+    return Trajectory(t, hold(traj.x, traj.x[0]), hold(traj.y, traj.y[0]), hold(traj.yaw, traj.yaw[0]),
+                      hold(traj.speed, 0.0), hold(traj.yaw_rate, 0.0), hold(traj.gait_phase, traj.gait_phase[0]),
+                      np.concatenate([np.ones(n, bool), before]))
+
+
+def until(traj: Trajectory, seconds: float | None = None, metres: float | None = None) -> Trajectory:
+    """The start of `traj`: its first `seconds`, or up to where it has walked `metres`."""
+    if metres is not None:
+        dist = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(traj.x), np.diff(traj.y)))])
+        if dist[-1] < metres:
+            raise ValueError(f"the walk covers {dist[-1]:.1f} m, less than {metres:g} m")
+        n = int(np.searchsorted(dist, metres)) + 1
+    else:
+        n = int(np.searchsorted(traj.t, traj.t[0] + (seconds or 0.0), side="right"))
+    standing = None if traj.standing is None else traj.standing[:n]
+    return Trajectory(traj.t[:n], traj.x[:n], traj.y[:n], traj.yaw[:n], traj.speed[:n], traj.yaw_rate[:n],
+                      traj.gait_phase[:n], standing)
