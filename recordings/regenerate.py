@@ -1,7 +1,8 @@
 """Regenerate the committed sample recordings and their manifest (only when their content must change).
 
 Each entry's command is run exactly as written in manifest.json; `--check` regenerates into a temporary
-folder and compares bytes instead of overwriting.
+folder and compares instead of overwriting: the same bytes, or else (on another CPU kind, whose numpy rounds the
+proprioception's last bits otherwise) the same messages with floats within workbench.ros.compare.TOLERANCE.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from workbench.ros.compare import compare_recordings
 from workbench.ros.reader import open_recording
 from workbench.ros.writer import SIDECAR_SUFFIX
 
@@ -69,11 +71,19 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             for entry in manifest["recordings"]:
                 run(entry["command"].replace("--out recordings/", f"--out {tmp}/"), HERE.parent)
-                same = sha256(Path(tmp) / entry["file"]) == entry["sha256"]
-                if "sidecar" in entry:
-                    same &= sha256(Path(tmp) / entry["sidecar"]["file"]) == entry["sidecar"]["sha256"]
-                print(f"{entry['file']}: {'same bytes' if same else 'DIFFERENT'}")
-                bad += not same
+                path = Path(tmp) / entry["file"]
+                if sha256(path) == entry["sha256"]:
+                    verdict = "same bytes"
+                else:
+                    cmp = compare_recordings(HERE / entry["file"], path)
+                    moved = ", ".join(f"{t} {d.differing}/{d.messages} (max {d.max_abs:.2g}, "
+                                      f"scaled {d.max_scaled:.2g})" for t, d in cmp.topics.items() if d.differing)
+                    verdict = f"same messages, floats moved: {moved}" if cmp.same else f"DIFFERENT: {cmp.problem}"
+                    bad += not cmp.same
+                if "sidecar" in entry and sha256(Path(tmp) / entry["sidecar"]["file"]) != entry["sidecar"]["sha256"]:
+                    verdict += "; sidecar DIFFERENT"
+                    bad += 1
+                print(f"{entry['file']}: {verdict}", flush=True)
         return 1 if bad else 0
     entries = []
     for spec in SPECS:

@@ -1,16 +1,21 @@
-"""The committed sample recordings: the manifest is true, and the simulator still makes the same bytes."""
+"""The committed sample recordings: the manifest is true, and the simulator still makes the same recordings: the
+same messages as the committed ones (floats within a tolerance: README, "Determinism"), the same bytes twice on one
+machine."""
 
 from __future__ import annotations
 
 import hashlib
 import json
 import shlex
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
 
 from workbench.cli import main
+from workbench.ros.compare import compare_recordings
 from workbench.ros.reader import open_recording
 from workbench.ros.writer import CHUNK_BYTES
 
@@ -56,11 +61,39 @@ def test_mcap_chunks_are_a_recorders_size(entry):
     assert max(spans) < 3.5, spans
 
 
-def test_regenerating_a_recording_gives_the_same_bytes(tmp_path):
-    entry = min(MANIFEST["recordings"], key=lambda e: e["size_bytes"])
-    argv = shlex.split(entry["command"].replace("--out recordings/", f"--out {tmp_path}/"))
+SMALLEST = min(MANIFEST["recordings"], key=lambda e: e["size_bytes"])
+
+
+def regenerate(entry: dict, folder: Path) -> Path:
+    """`entry`'s command from the manifest, run in this process, writing into `folder`."""
+    argv = shlex.split(entry["command"].replace("--out recordings/", f"--out {folder}/"))
     assert main(argv[1:]) == 0
-    assert sha256(tmp_path / entry["file"]) == entry["sha256"]
+    return folder / entry["file"]
+
+
+@pytest.fixture(scope="module")
+def regenerated(tmp_path_factory) -> Path:
+    return regenerate(SMALLEST, tmp_path_factory.mktemp("regenerated"))
+
+
+def test_regenerating_a_recording_gives_the_same_messages(regenerated):
+    """Message by message against the committed file: topics, types, log times, stamps, names and camera frames
+    exactly, the proprioceptive floats within compare.TOLERANCE (on another CPU kind they differ in the last bits:
+    numpy's AVX-512 exp, log and arctan round otherwise than the C library's)."""
+    cmp = compare_recordings(ROOT / SMALLEST["file"], regenerated)
+    assert cmp.same, cmp.problem
+    with open_recording(ROOT / SMALLEST["file"]) as rec:
+        assert {t: d.messages for t, d in cmp.topics.items()} == {t.name: t.count for t in rec.topics}
+    camera = [t for t in cmp.topics if "camera" in t]
+    assert camera and all(cmp.topics[t].differing == 0 for t in camera)  # frames and their info: bytes everywhere
+
+
+def test_regenerating_a_recording_twice_gives_the_same_bytes(regenerated, tmp_path):
+    """On the machine at hand, in this process and in another, byte for byte (the committed bytes are only
+    reproduced on the CPU kind that made them)."""
+    argv = shlex.split(SMALLEST["command"].replace("--out recordings/", f"--out {tmp_path}/"))
+    subprocess.run([sys.executable, "-m", "workbench", *argv[1:]], check=True)
+    assert sha256(tmp_path / SMALLEST["file"]) == sha256(regenerated)
 
 
 @pytest.mark.parametrize("entry", [e for e in MANIFEST["recordings"] if "sidecar" in e], ids=lambda e: e["file"])

@@ -5,6 +5,7 @@ Conventions: world/odom frame z up with the ground at z = 0; ROS optical frames 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,11 +35,13 @@ def invert(t: np.ndarray) -> np.ndarray:
 
 
 def quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
-    q = np.array([w, x, y, z], dtype=float)
-    n = np.linalg.norm(q)
-    if not np.isfinite(n) or n < 1e-9:
+    # The norm in plain IEEE arithmetic, not np.linalg.norm: that is a BLAS dot whose summation order (and so its
+    # last bit) depends on the CPU's kernel (AVX2 or AVX-512), and ingest's poses would with it.
+    w, x, y, z = (float(v) for v in (w, x, y, z))
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(n) or n < 1e-9:
         raise ValueError("quaternion has zero or non-finite norm")
-    w, x, y, z = q / n
+    w, x, y, z = w / n, x / n, y / n, z / n
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -68,7 +71,8 @@ def matrix_to_quat(r: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def yaw_of(r: np.ndarray) -> float:
-    return float(np.arctan2(r[1, 0], r[0, 0]))
+    # math.atan2 (the C library's), not np.arctan2: numpy's AVX-512 loop differs from it in the last bit.
+    return math.atan2(float(r[1, 0]), float(r[0, 0]))
 
 
 def to_robot(xy: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
