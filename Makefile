@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/demo
 
-.PHONY: setup demo screenshot test test-fast lint bench recordings clean
+.PHONY: setup demo screenshot test test-narrow-simd test-fast lint bench recordings clean
 
 setup: $(STAMP)
 
@@ -29,9 +29,20 @@ SHOTS ?= $(OUT)/screenshots
 screenshot: $(STAMP)
 	$(BIN)/python scripts/screenshot.py $(RRD) --out $(SHOTS)
 
-# CI's command: lint and types first (seconds), then every test.
+# CI's command: lint and types first (seconds), then every test, then the determinism and regression pins again
+# with SIMD narrowed.
 test: lint
 	$(BIN)/python -m pytest -q --durations=15 -n 2 --dist loadfile --no-loadscope-reorder
+	$(MAKE) --no-print-directory test-narrow-simd
+
+# The tests that pin what the simulator and ingest make (values, bytes) and that they make the same bytes twice,
+# with numpy, OpenBLAS, OpenCV and torch held to AVX2 (x86-64) or NEON (aarch64) by scripts/narrow_simd.py: a pin
+# that holds only on the CPU kind it was made on fails here before it lands (README, "Determinism"). ~1 min.
+NARROW_SIMD_TESTS := tests/test_recordings.py tests/ingest/test_sample_logs.py \
+	tests/sim/test_simulate.py::test_same_seed_same_bytes \
+	tests/ingest/test_pipeline.py::test_deterministic_and_parallel_shards_match
+test-narrow-simd: $(STAMP)
+	env $$($(BIN)/python scripts/narrow_simd.py) $(BIN)/python -m pytest -q -n 2 --dist loadfile $(NARROW_SIMD_TESTS)
 
 # The edit loop: the tests that train or run closed-loop trials are left out.
 test-fast: $(STAMP)
