@@ -93,7 +93,9 @@ class Suite:
         self._probe: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.provenance: dict[str, dict] = {}
         self.folders: dict[str, Path] = {}  # model name -> the folder it was loaded from (what `export` reads)
-        self.inputs = {"model": sha256(model_path), "known": [sha256(k) for k in known], "suite": asdict(cfg),
+        # The supplement's length is left out: only its walks and its row's model depend on it (their keys say so).
+        self.inputs = {"model": sha256(model_path), "known": [sha256(k) for k in known],
+                       "suite": asdict(replace(cfg, supplement_s=0.0)),
                        "truth": truth.to_json(), "workbench": __version__}
 
     def _check_known(self) -> set[str]:
