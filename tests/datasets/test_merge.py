@@ -45,7 +45,7 @@ def test_merge_equals_load_of_both(tmp_path, shards):
 def test_merge_is_deterministic(tmp_path, shards):
     a, b = merge(shards, tmp_path / "m1"), merge(shards, tmp_path / "m2")
     files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
-    assert len(files) == 1 + 2 * 4  # info.json, and each shard's four files
+    assert len(files) == 2 + 2 * 4  # info.json and its info.sha256, and each shard's four files
     assert files == sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file())
     for name in files:
         assert (a / name).read_bytes() == (b / name).read_bytes(), name

@@ -4,11 +4,13 @@ subcommands; errors a user can fix are printed as one line."""
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 
 from .. import __version__
 from ..errors import WorkbenchError
+from ..files import os_error_text
 from . import data, evaluate, export, learn, review
 
 
@@ -55,5 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `workbench inspect ... | head`: the reader left, nothing more to say
         sys.stderr.close()
         return 0
+    except OSError as e:  # what the OS refused that no writer named as its output: still one line, naming the file
+        where = next((os.fsdecode(f) for f in (e.filename, e.filename2) if f is not None), None)
+        print(f"workbench {args.command}: error: {WorkbenchError(os_error_text(e), where)}", file=sys.stderr)
+        return 1
     finally:
         signal.signal(signal.SIGTERM, previous)

@@ -11,7 +11,7 @@ from pathlib import Path
 from ..errors import WorkbenchError
 from ..evaluate.names import COST_BACKENDS, CROSS_WORLD, ENVS, METHODS
 from ..executors import EXECUTORS, make_executor
-from ..files import check_out, write_text
+from ..files import check_out, probe_folder, write_text, writing
 from .common import command, output_flags, progress_bar
 
 
@@ -60,6 +60,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                         "or the CPUs of the local Ray instance")
     e.add_argument("--address", metavar="HOST:PORT", help="--executor ray: the Ray cluster's head (its GCS port)")
     output_flags(e, force="overwrite --json, --csv and --rrd", quiet="no progress")
+
+
+def _check_work(work: str) -> None:
+    """--work is a folder, or made where one can be: refused now, not when the first recording is written."""
+    if Path(work).exists() and not Path(work).is_dir():
+        raise WorkbenchError("--work must be a folder (or absent), not a file", work)
+    probe_folder(Path(work), made=True)
 
 
 def _envs(args: argparse.Namespace) -> list[str]:
@@ -113,8 +120,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.adapt_world_seed == args.world_seed:
         raise WorkbenchError(f"--adapt-world-seed {args.adapt_world_seed} is the world evaluated (--world-seed); "
                              "give another")
-    if Path(args.work).exists() and not Path(args.work).is_dir():
-        raise WorkbenchError("--work must be a folder (or absent), not a file", args.work)
+    _check_work(args.work)
     cfg = EvaluateConfig(seed=args.seed, world_seed=args.world_seed, adapt_world_seed=args.adapt_world_seed,
                          ablations=args.ablations, cost_backend=args.cost_backend)
     cfg = quick(cfg) if args.quick else cfg
@@ -141,8 +147,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         elif log is not None:
             log(f"trial {done}/{total}")
     try:
-        results, provenance = evaluate(envs, methods, args.model, args.known, Path(args.work), cfg, log=log,
-                                       progress=progress, recorder=recorder, executor=executor)
+        with writing(args.work):
+            results, provenance = evaluate(envs, methods, args.model, args.known, Path(args.work), cfg, log=log,
+                                           progress=progress, recorder=recorder, executor=executor)
     except BaseException:
         if recorder is not None:
             recorder.abort()  # no half-written review of a run that did not finish
@@ -200,8 +207,7 @@ def _cmd_trail(args: argparse.Namespace) -> int:
     for p in [args.model, *args.known]:
         if not Path(p).exists():
             raise WorkbenchError("no such model or dataset", p)
-    if Path(args.work).exists() and not Path(args.work).is_dir():
-        raise WorkbenchError("--work must be a folder (or absent), not a file", args.work)
+    _check_work(args.work)
     if args.executor != "local" or args.jobs < 1:
         raise WorkbenchError("--trail runs on --executor local, --jobs 1 or more (a method per process)")
     km = 4.8 if args.length_km is None else args.length_km
@@ -216,8 +222,9 @@ def _cmd_trail(args: argparse.Namespace) -> int:
         from ..viz.trail_log import FRAME_EVERY, write_trail_rrd
 
         every = FRAME_EVERY
-    result = evaluate_trail(methods, args.model, args.known, Path(args.work), cfg, jobs=args.jobs, log=log,
-                            frames_every=every)
+    with writing(args.work):
+        result = evaluate_trail(methods, args.model, args.known, Path(args.work), cfg, jobs=args.jobs, log=log,
+                                frames_every=every)
     paths = {r["method"]: r.pop("_path", None) for r in result["methods"]}
     frames = {r["method"]: r.pop("_frames", []) for r in result["methods"]}
     result["quick"] = bool(args.quick)

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 from .. import __version__
 from ..errors import WorkbenchError
+from ..hashing import sha256_bytes
 from .checksums import validate_checksums
 from .stats import NULL_KEY
 
@@ -19,6 +21,7 @@ FORMAT_NAME = "workbench-dataset"
 FORMAT_VERSION = 2
 SHARD_VERSION = 1  # a shard's own info.json: the one-folder layout of version 1
 INFO_FILE = "info.json"
+INFO_SHA256_FILE = "info.sha256"  # beside a version-2 info.json: its own sha256 (see check_info_sha256)
 SHARDS_DIR = "shards"
 FILES = {"samples": "samples.parquet", "patches": "patches.npy", "views": "views.npy"}
 CHANNELS = 3  # patches are RGB
@@ -138,6 +141,9 @@ class DatasetInfo:
         if not all(isinstance(n, str) for n in names) or not all(isinstance(g, bool) for g in groups.values()):
             raise WorkbenchError("features.names must be strings and features.groups booleans", path)
         shards = [v.shard(s, i) for i, s in enumerate(v.key(data, "shards", list))] if version >= 2 else None
+        listed = [s.path for s in shards or []]
+        if twice := next((p for p in listed if listed.count(p) > 1), None):
+            raise WorkbenchError(f"lists shard {twice} twice", path)
         files = dict(FILES)
         if shards is None:
             files = v.key(data, "files", dict)
@@ -188,6 +194,51 @@ def read_info(directory: Path) -> DatasetInfo:
     return DatasetInfo.from_json(text, path)
 
 
+def info_sha256_line(raw: bytes) -> str:
+    """The sidecar beside a dataset's info.json: its sha256, as `sha256sum` writes it (`sha256sum -c` checks it)."""
+    return f"{sha256_bytes(raw)}  {INFO_FILE}\n"
+
+
+def check_info_sha256(directory: Path) -> None:
+    """Refuse an info.json whose bytes are not those its sidecar recorded (edited, or damaged). A dataset without
+    the sidecar (written before it was, or a shard: the dataset's info.json records its shards' hashes) loads.
+    Checked once the data agreed with it: an edit the files contradict is named as such first."""
+    side = directory / INFO_SHA256_FILE
+    try:
+        recorded = side.read_text()
+        raw = (directory / INFO_FILE).read_bytes()
+    except FileNotFoundError as e:
+        if Path(str(e.filename)) == side:
+            return
+        raise WorkbenchError("cannot read (No such file or directory)", e.filename) from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise WorkbenchError(f"cannot read ({e})", side) from None
+    if not re.fullmatch(rf"[0-9a-f]{{64}}  {re.escape(INFO_FILE)}\n?", recorded):
+        raise WorkbenchError(f"not the sha256 line of {INFO_FILE} (\"HEX  {INFO_FILE}\")", side)
+    if recorded.split()[0] != sha256_bytes(raw):
+        raise WorkbenchError(f"sha256 differs from {INFO_SHA256_FILE} beside it (info.json was edited or damaged "
+                             "after it was written)", directory / INFO_FILE)
+
+
+def check_against_shards(info: DatasetInfo, shards: DatasetInfo, path: object) -> None:
+    """Refuse a version-2 info.json that says other than its shards (`shards`: theirs combined), naming it."""
+    def fail(what: str) -> None:
+        raise WorkbenchError(f"{what} (info.json was changed after it was written)", path)
+
+    if info.n_views != shards.n_views:
+        fail(f"n_views is {info.n_views}, its shards hold {shards.n_views} views")
+    if info.features.names != shards.features.names:
+        difference = _names_difference(info.features.names, shards.features.names)
+        fail(f"features.names differ from its shards' ({difference})")
+    if info.features.groups != shards.features.groups:
+        fail(f"features.groups ({groups_text(info.features.groups)}) differ from its shards' "
+             f"({groups_text(shards.features.groups)})")
+    mine, theirs = info.to_dict(), shards.to_dict()
+    for key in ("patch", "per_terrain", "sources", "config"):
+        if mine[key] != theirs[key]:
+            fail(f"{key} differs from its shards'")
+
+
 def check_compatible(a: DatasetInfo, a_path: object, b: DatasetInfo, b_path: object) -> None:
     """Raise a WorkbenchError naming both datasets unless their samples can stand in one dataset."""
     def fail(what: str) -> None:
@@ -196,7 +247,7 @@ def check_compatible(a: DatasetInfo, a_path: object, b: DatasetInfo, b_path: obj
     if a.features.names != b.features.names:
         fail(_names_difference(a.features.names, b.features.names))
     if a.features.groups != b.features.groups:
-        fail(f"feature groups differ ({_groups(a.features.groups)} vs {_groups(b.features.groups)})")
+        fail(f"feature groups differ ({groups_text(a.features.groups)} vs {groups_text(b.features.groups)})")
     if a.n_views != b.n_views:
         fail(f"{a.n_views} views vs {b.n_views}")
     if a.patch != b.patch:
@@ -294,7 +345,8 @@ def _type_name(types: type | tuple) -> str:
     return " or ".join(names.get(t, t.__name__) for t in types)
 
 
-def _groups(groups: dict[str, bool]) -> str:
+def groups_text(groups: dict[str, bool]) -> str:
+    """feet=on, inertial=off, joints=on: the groups as messages name them."""
     return ", ".join(f"{g}={'on' if on else 'off'}" for g, on in sorted(groups.items()))
 
 

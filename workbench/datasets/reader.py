@@ -20,7 +20,18 @@ from ..hashing import sha256_bytes
 from . import hash_cache
 from .checksums import check_files
 from .feature_store import FeatureFile, FeatureStore, in_threads, stamp_of
-from .info import CHANNELS, INFO_FILE, DatasetInfo, ShardRef, check_compatible, combine, read_info
+from .info import (
+    CHANNELS,
+    INFO_FILE,
+    SHARDS_DIR,
+    DatasetInfo,
+    ShardRef,
+    check_against_shards,
+    check_compatible,
+    check_info_sha256,
+    combine,
+    read_info,
+)
 from .patch_store import PatchStore, concat_patches
 
 if TYPE_CHECKING:
@@ -137,6 +148,7 @@ def load(path: str | os.PathLike | Iterable[str | os.PathLike], verify: bool | N
     for d, (p, info) in enumerate(zip(paths, infos)):
         if info.shards is not None:
             _check_shards(p, info, [part for job, part in zip(jobs, parts) if job[0] == d])
+        check_info_sha256(p)
     info = infos[0] if len(paths) == 1 else combine(infos)
     if not parts:
         return _empty(paths, info)
@@ -243,12 +255,20 @@ def _read_job(job: tuple[int, Path, tuple[int, ShardRef] | None], infos: list[Da
 
 
 def _check_shards(path: Path, info: DatasetInfo, parts: list[_Part]) -> None:
+    """A version-2 info.json against the shards it lists and the shards there: counts, views, features, sources."""
     for part in parts[1:]:
         check_compatible(parts[0].info, parts[0].path, part.info, part.path)
+    listed = [s.path for s in info.shards or []]
+    there = {f"{SHARDS_DIR}/{p.name}" for p in (path / SHARDS_DIR).iterdir()} if (path / SHARDS_DIR).is_dir() else set()
+    if unlisted := sorted(there - set(listed)):
+        raise WorkbenchError(f"does not list the shard {unlisted[0]} that is there (info.json was changed after it "
+                             "was written, or a shard put there by hand)", path / INFO_FILE)
     n, sources = sum(p.info.n_samples for p in parts), sum(len(p.info.sources) for p in parts)
     if n != info.n_samples or sources != len(info.sources):
         raise WorkbenchError(f"its shards hold {n} samples of {sources} recordings, info.json says "
                              f"{info.n_samples} of {len(info.sources)}", path / INFO_FILE)
+    if parts:
+        check_against_shards(info, combine([p.info for p in parts]), path / INFO_FILE)
 
 
 def _empty(paths: list[Path], info: DatasetInfo) -> Dataset:

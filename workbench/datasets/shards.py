@@ -11,10 +11,21 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import WorkbenchError
-from ..files import check_out, install, partial_path, remove
+from ..files import atomic_output, check_out
 from ..hashing import sha256_bytes
 from .checksums import record_files
-from .info import FORMAT_VERSION, INFO_FILE, SHARDS_DIR, DatasetInfo, ShardRef, check_compatible, combine, read_info
+from .info import (
+    FORMAT_VERSION,
+    INFO_FILE,
+    INFO_SHA256_FILE,
+    SHARDS_DIR,
+    DatasetInfo,
+    ShardRef,
+    check_compatible,
+    combine,
+    info_sha256_line,
+    read_info,
+)
 from .reader import load
 from .writer import replaceable
 
@@ -40,7 +51,9 @@ def index_shards(folder: Path, names: Sequence[str]) -> DatasetInfo:
         raise WorkbenchError("no shards to list", folder)
     whole = combine(infos)
     whole.version, whole.shards = FORMAT_VERSION, refs
-    (folder / INFO_FILE).write_text(whole.to_json())  # last: a folder with info.json is complete
+    text = whole.to_json()
+    (folder / INFO_SHA256_FILE).write_text(info_sha256_line(text.encode()))  # an edit of info.json is found
+    (folder / INFO_FILE).write_text(text)  # last: a folder with info.json is complete
     return whole
 
 
@@ -61,9 +74,7 @@ def merge(inputs: Sequence[str | os.PathLike], out: str | os.PathLike, force: bo
     parts = [load(Path(p), verify=True) for p in inputs]
     for d, p in zip(parts[1:], inputs[1:]):
         check_compatible(parts[0].info, inputs[0], d.info, p)
-    tmp = partial_path(out)
-    remove(tmp)
-    try:
+    with atomic_output(out, folder=True) as tmp:
         names: list[str] = []
         for p in inputs:
             for src in shard_folders(Path(p)):
@@ -71,9 +82,6 @@ def merge(inputs: Sequence[str | os.PathLike], out: str | os.PathLike, force: bo
                 place_shard(src, tmp / names[-1])
         index_shards(tmp, names)
         check_out(out, force, replaceable=replaceable, what="dataset")  # again: another process may have written
-        install(tmp, out)
-    finally:
-        remove(tmp)
     return out
 
 

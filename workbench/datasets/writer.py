@@ -3,8 +3,10 @@ patches go to the file by positioned writes as they come."""
 
 from __future__ import annotations
 
+import io
 import json
 import os
+import struct
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import replace
@@ -15,7 +17,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..files import check_out, install, partial_path, remove
+from ..files import check_out, install, partial_path, remove, write_error, writing
 from .checksums import record_files
 from .info import CHANNELS, FILES, INFO_FILE, DatasetInfo, FeatureInfo, PatchInfo, SourceInfo
 from .reader import SAMPLE_COLUMNS, sample_schema
@@ -53,31 +55,57 @@ class DatasetWriter:
         self.config = config
         self.force = force
         self.patch = patch if patch is not None else PatchInfo()
-        self.out.parent.mkdir(parents=True, exist_ok=True)
+        with writing(self.out, self.out.parent):
+            self.out.parent.mkdir(parents=True, exist_ok=True)
         check_out(self.out, force, replaceable=replaceable, what="dataset")
         self._rows: pa.Table | None = None
         self._sources: list[SourceInfo] = []
         self._views = np.zeros((self.n_samples, self.n_views), dtype=bool)  # N*V bytes: small enough to hold
         self._set = np.zeros(self.n_samples, dtype=bool)  # which samples have had their patches set
         self._tmp = partial_path(self.out)
-        remove(self._tmp)
-        self._tmp.mkdir()
         self._open = True
         try:
-            s = self.patch.size_px
-            # Plain positioned writes, not a memmap: written pages then belong to the page cache, not to this
-            # process, so its memory stays flat however long the log.
-            self._patches = open(self._tmp / FILES["patches"], "wb")
-            shape = (self.n_samples, self.n_views, s, s, CHANNELS)
-            np.lib.format.write_array_header_1_0(
-                self._patches, {"descr": np.lib.format.dtype_to_descr(np.dtype(np.uint8)), "fortran_order": False,
-                                "shape": shape})
-            self._offset = self._patches.tell()
-            self._per_sample = int(np.prod(shape[1:]))
-            self._patches.truncate(self._offset + self.n_samples * self._per_sample)
+            with writing(self.out):
+                remove(self._tmp)
+                self._tmp.mkdir()
+                # Plain positioned writes, not a memmap: written pages then belong to the page cache, not to this
+                # process, so its memory stays flat however long the log.
+                self._patches = open(self._tmp / FILES["patches"], "wb")
+                self._patches.write(self._patches_header(self.n_samples))
+                self._offset = self._patches.tell()
+                self._per_sample = self.n_views * self.patch.size_px ** 2 * CHANNELS
+                self._patches.truncate(self._offset + self.n_samples * self._per_sample)
         except BaseException:
             self.abort()
             raise
+
+    def _patches_header(self, n: int, length: int | None = None) -> bytes:
+        """patches.npy's header for `n` samples, padded to `length` bytes if given (as numpy pads it: spaces)."""
+        s = self.patch.size_px
+        buf = io.BytesIO()
+        np.lib.format.write_array_header_1_0(
+            buf, {"descr": np.lib.format.dtype_to_descr(np.dtype(np.uint8)), "fortran_order": False,
+                  "shape": (n, self.n_views, s, s, CHANNELS)})
+        head = buf.getvalue()
+        if length is not None and len(head) != length:
+            assert len(head) < length, "a header for fewer samples is never longer"
+            text = head[10:-1] + b" " * (length - len(head)) + b"\n"  # magic, version, uint16 length, then text
+            head = head[:8] + struct.pack("<H", len(text)) + text
+        return head
+
+    def keep_first(self, n: int) -> None:
+        """Shrink the dataset to its first `n` samples (before `set_rows`): a caller that placed its samples
+        compactly leaves out those it dropped after all (patches.npy's header is rewritten in place)."""
+        self._check_open()
+        if not 0 <= n <= self.n_samples:
+            raise ValueError(f"cannot keep {n} of {self.n_samples} samples")
+        if n == self.n_samples:
+            return
+        with writing(self.out):
+            self._patches.seek(0)
+            self._patches.write(self._patches_header(n, self._offset))
+            self._patches.truncate(self._offset + n * self._per_sample)
+        self.n_samples, self._views, self._set = n, self._views[:n], self._set[:n]
 
     def set_patches(self, i: int, patches: np.ndarray, valid: np.ndarray) -> None:
         """Patches [V, S, S, 3] uint8 of sample `i` and which of them are valid [V]; any order, any number of times."""
@@ -101,8 +129,11 @@ class DatasetWriter:
         if not valid.all():
             # An invalid view holds zeros: whatever the caller left there is never trained on, nor hashed.
             patches = np.where(valid[:, :, None, None, None], patches, np.uint8(0))
-        self._patches.seek(self._offset + start * self._per_sample)
-        self._patches.write(np.ascontiguousarray(patches).tobytes())
+        try:
+            self._patches.seek(self._offset + start * self._per_sample)
+            self._patches.write(np.ascontiguousarray(patches).tobytes())
+        except OSError as e:  # a full disk, a quota: one line naming the dataset
+            raise write_error(e, self.out) from None
         self._views[start:start + n] = valid
         self._set[start:start + n] = True
 
@@ -158,9 +189,10 @@ class DatasetWriter:
         """Write the remaining files and rename the dataset into place; returns `out`."""
         self._check_open()
         try:
-            info = self._finish()
-            (self._tmp / INFO_FILE).write_text(info.to_json())  # last: a directory with info.json is complete
-            self._install()
+            with writing(self.out):
+                info = self._finish()
+                (self._tmp / INFO_FILE).write_text(info.to_json())  # last: a directory with info.json is complete
+                self._install()
         except BaseException:
             self.abort()
             raise
@@ -200,8 +232,11 @@ class DatasetWriter:
         """Discard everything written; `out` is left as it was."""
         self._open = False
         f = self.__dict__.pop("_patches", None)
-        if f is not None:
-            f.close()
+        try:
+            if f is not None:
+                f.close()
+        except OSError:
+            pass  # what it still held could not reach a full disk; the file is deleted anyway
         remove(self._tmp)
 
     def _check_open(self) -> None:

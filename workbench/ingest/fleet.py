@@ -16,15 +16,17 @@ from pathlib import Path
 import numpy as np
 
 from ..datasets import load
+from ..datasets.info import read_info
 from ..datasets.shards import index_shards, place_shard, shard_folders, shard_name
 from ..datasets.stats import per_terrain_counts
 from ..datasets.writer import replaceable
 from ..errors import WorkbenchError
 from ..executors import Executor, Inline, Local, TaskFailed
-from ..files import check_out, install, remove
+from ..files import WriteError, check_out, install, remove, writing
 from ..hashing import sha256
 from . import labels as labelling
 from .config import IngestConfig
+from .groups import check_same_groups
 from .pipeline import Labels, ShardReport, _config_dict, _size, ingest_recording
 
 INCOMPLETE = ".incomplete"  # suffix of the folder a dataset is built in
@@ -38,11 +40,15 @@ class ShardTask:
     out: str  # the shard folder to write (absolute, inside the dataset being built)
     config: IngestConfig
     labels: Labels
+    dataset: str  # the dataset the shard is for (--out), which a write error names
 
 
 def ingest_shard(task: ShardTask, progress: Callable[[str, float], None] | None = None) -> ShardReport:
     """Write one recording's shard (atomically: a shard folder is there complete or not at all)."""
-    return ingest_recording(task.path, Path(task.out), task.config, task.labels, "0", progress=progress)
+    try:
+        return ingest_recording(task.path, Path(task.out), task.config, task.labels, "0", progress=progress)
+    except WriteError as e:  # named as the dataset asked for, not as its shard's folder under .OUT.incomplete
+        raise WriteError(e.reason, task.dataset) from None
 
 
 def building_path(out: Path) -> Path:
@@ -77,10 +83,11 @@ def ingest(paths: Sequence[str | Path], out: str | Path, config: IngestConfig, l
     existing = _appending_to(out, config) if append else []
     if not append:
         check_out(out, force, replaceable=replaceable, what="dataset")
+    check_same_groups(paths, config, (str(out), read_info(out).features.groups) if append else None)
     executor = executor or Inline()
     building = building_path(out)
     first = len(existing)  # index of the first new shard
-    with _locked(building, resume) as kept_before:
+    with writing(out, building), _locked(building, resume) as kept_before:
         for k, src in enumerate(existing):
             if not (building / shard_name(k) / "info.json").is_file():
                 place_shard(src, building / shard_name(k))
@@ -93,7 +100,7 @@ def ingest(paths: Sequence[str | Path], out: str | Path, config: IngestConfig, l
                 reports[i] = report
             else:
                 remove(shard)
-                tasks.append(ShardTask(i, str(p), str(shard.resolve()), config, labels))
+                tasks.append(ShardTask(i, str(p), str(shard.resolve()), config, labels, str(out)))
         if kept_before and not resume:
             print(f"workbench ingest: note: {building}: {kept_before} shards of an earlier ingest discarded (--resume "
                   "keeps them)", file=sys.stderr)

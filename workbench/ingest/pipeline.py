@@ -25,6 +25,8 @@ from .samples import usable_samples
 from .streams import read_streams
 from .topics import resolve
 
+NO_VIEW_DECODED = "no camera view of the patch decoded"  # a dropped sample's reason, beside sampling's
+
 
 @dataclass(frozen=True)
 class Labels:
@@ -72,11 +74,31 @@ def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: 
         n, v = plan.frames.shape
         patch = PatchInfo(size_px=config.sampling.patch_px, px_per_m=config.sampling.px_per_m)
         with DatasetWriter(out, n, v, names, groups, _config_dict(config), patch=patch) as writer:
+            kept: list[int] = []  # the samples with a view that decoded, written compactly in sample order
+
+            def emit(i: int, patches: np.ndarray, valid: np.ndarray) -> None:
+                if valid.any():
+                    writer.set_patches(len(kept), patches, valid)
+                    kept.append(i)
+
             bad = extract_patches(rec, roles.camera, roles.camera_type, streams.camera_log_order, plan, calib,
-                                  config.sampling.patch_px, writer.set_patches,
+                                  config.sampling.patch_px, emit,
                                   (lambda k: progress("patches", 0.4 + 0.6 * k / n)) if progress else None)
+            if not kept:
+                raise WorkbenchError(f"no samples: none of the {bad} camera frames on {roles.camera} that the "
+                                     "samples need could be decoded", path)
+            if len(kept) < n:  # a sample without one view is dropped, as one no camera frame saw
+                dropped[NO_VIEW_DECODED] = n - len(kept)
+                writer.keep_first(len(kept))
+                keep = np.asarray(kept)
+                plan = dataclasses.replace(plan, **{f.name: getattr(plan, f.name)[keep]
+                                                    for f in dataclasses.fields(plan)})
+                time_s, feats, terrain = time_s[keep], feats[keep], [terrain[i] for i in kept]
+                n = len(kept)
             if bad:
-                notes.append(f"{roles.camera}: {bad} frames could not be decoded; their views are marked invalid")
+                lost = f"; the {dropped[NO_VIEW_DECODED]} samples left without a view are dropped" \
+                    if NO_VIEW_DECODED in dropped else ""
+                notes.append(f"{roles.camera}: {bad} frames could not be decoded; their views are marked invalid{lost}")
             notes = [*rec.warnings, *notes]  # reading messages adds what it finds (a message that does not decode)
             writer.set_rows({
                 "id": [f"{source_label}:{i}" for i in range(n)], "source": np.zeros(n, np.int32), "time_s": time_s,

@@ -119,6 +119,12 @@ def _joint_index(names) -> np.ndarray:
         return np.zeros(0, int)
 
 
+def has_foot_terrain(msg: Any) -> bool:
+    """Whether a FootStateArray carries the four feet's terrain estimates (the feet feature group's source)."""
+    states = list(msg.states)
+    return len(states) == 4 and all(hasattr(s, "terrain") for s in states)
+
+
 def read_streams(rec: Recording, roles: Roles) -> Streams:
     imu, feet = _Collector(roles.imu or "imu"), _Collector(roles.feet or "feet")
     joints, odom = _Collector(roles.joints), _Collector(roles.odometry)
@@ -145,10 +151,10 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
             vel = vel[idx] if len(vel) == len(pos) else np.full(12, np.nan)
             joints.add(msg.header, m.log_time_ns, np.concatenate([pos[idx], vel]))
         elif m.topic == roles.feet:
-            states = list(msg.states)
-            if len(states) != 4 or not all(hasattr(s, "terrain") for s in states):
+            if not has_foot_terrain(msg):
                 feet_missing = feet_missing or "FootState carries no terrain estimate (e.g. spot_ros2)"
                 continue
+            states = list(msg.states)
             contact = np.array([int(s.contact) == 1 for s in states])
             pen = [float(s.terrain.visual_surface_ground_penetration_mean) for s in states]
             slip = [np.hypot(s.terrain.foot_slip_velocity_rt_frame.x, s.terrain.foot_slip_velocity_rt_frame.y)

@@ -16,7 +16,7 @@ from safetensors.torch import load_file, save_file
 
 from ..datasets.patch_store import Patches
 from ..errors import WorkbenchError
-from ..files import atomic_output, check_out
+from ..files import atomic_output, check_out, library_write_error
 from ..records import RecordError, from_json, to_json
 from .meta import ModelMeta, relocated
 from .networks import Architecture, ProprioEncoder, Utility, VisualEncoder
@@ -128,7 +128,10 @@ class PaternModel:
         with atomic_output(path, folder=True) as tmp:
             # One metadata key: safetensors writes its metadata map in no fixed order, so two keys would make the
             # bytes of equal weights differ between runs (model.json says what the file is).
-            save_file(tensors, str(tmp / WEIGHTS_FILE), metadata={"format": "pt"})
+            try:
+                save_file(tensors, str(tmp / WEIGHTS_FILE), metadata={"format": "pt"})
+            except SafetensorError as e:  # a full disk, in Rust's words
+                raise library_write_error(e, path) from None
             os.chmod(tmp / WEIGHTS_FILE, 0o644)  # safetensors writes 0600; the model is meant to be shared
             on_disk = relocated(self.meta, lambda p, optional: _to_disk(p, path, optional))
             meta = dict(to_json(on_disk), format=FORMAT, version=VERSION, paths=MODEL_RELATIVE,

@@ -12,7 +12,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from rosbags.rosbag1 import Writer as Bag1Writer
 
-from ..files import install, partial_path, remove
+from ..files import install, partial_path, remove, write_error, writing
 from .build import build
 from .typestore import typestore
 
@@ -64,18 +64,22 @@ class RecordingWriter:
         self._metadata: dict[str, dict[str, str]] = {}
         self._attachments: list[Attachment] = []
         try:  # a Ctrl-C or SIGTERM here, before `with` has the writer, must not leave the partial file behind
-            if fmt == "bag":
-                self._bag = Bag1Writer(self._tmp)
-                self._bag.open()
-            else:
-                self._stream = open(self._tmp, "wb")
-                self._mcap = McapWriter(self._stream, compression=CompressionType.ZSTD, chunk_size=CHUNK_BYTES)
-                self._mcap.start(profile="ros2" if fmt == "mcap" else "ros1", library="workbench")
+            with writing(self.path, self._side_tmp):
+                self._start()
         except BaseException:
             if fmt != "bag" and hasattr(self, "_stream"):
-                self._stream.close()
+                self._close_quietly(self._stream)
             self._remove_partials()
             raise
+
+    def _start(self) -> None:
+        if self.fmt == "bag":
+            self._bag = Bag1Writer(self._tmp)
+            self._bag.open()
+        else:
+            self._stream = open(self._tmp, "wb")
+            self._mcap = McapWriter(self._stream, compression=CompressionType.ZSTD, chunk_size=CHUNK_BYTES)
+            self._mcap.start(profile="ros2" if self.fmt == "mcap" else "ros1", library="workbench")
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         self._metadata[name] = {k: str(v) for k, v in data.items()}
@@ -95,10 +99,13 @@ class RecordingWriter:
             data = bytes(self.store.serialize_cdr(msg, typename))
         else:
             data = bytes(self.store.serialize_ros1(msg, typename))
-        if self.fmt == "bag":
-            self._bag.write(channel[0], log_time_ns, data)
-        else:
-            self._mcap.add_message(channel[0], log_time=log_time_ns, publish_time=log_time_ns, data=data)
+        try:
+            if self.fmt == "bag":
+                self._bag.write(channel[0], log_time_ns, data)
+            else:
+                self._mcap.add_message(channel[0], log_time=log_time_ns, publish_time=log_time_ns, data=data)
+        except OSError as e:  # a full disk, a quota: one line naming the recording
+            raise write_error(e, self.path) from None
 
     def _open_channel(self, topic: str, typename: str) -> Any:
         if self.fmt == "bag":
@@ -116,18 +123,23 @@ class RecordingWriter:
     def close(self) -> Path:
         """Finish the file and install it at `path` (a bag's sidecar first); a failure removes the partial files."""
         try:
-            if self.fmt == "bag":
-                self._bag.close()
-                self._side_tmp.write_text(json.dumps(self._sidecar(), indent=1, sort_keys=True))
-                install(self._side_tmp, sidecar_path(self.path))
-            else:
-                for name, data in self._metadata.items():
-                    self._mcap.add_metadata(name, data)
-                for att in self._attachments:
-                    self._mcap.add_attachment(0, 0, att.name, att.media_type, att.data)
-                self._mcap.finish()
-                self._stream.close()
-            install(self._tmp, self.path)
+            with writing(self.path, self._side_tmp, sidecar_path(self.path)):
+                if self.fmt == "bag":
+                    self._bag.close()
+                    self._side_tmp.write_text(json.dumps(self._sidecar(), indent=1, sort_keys=True))
+                    install(self._side_tmp, sidecar_path(self.path))
+                else:
+                    for name, data in self._metadata.items():
+                        self._mcap.add_metadata(name, data)
+                    for att in self._attachments:
+                        self._mcap.add_attachment(0, 0, att.name, att.media_type, att.data)
+                    self._mcap.finish()
+                    self._stream.close()
+                install(self._tmp, self.path)
+        except BaseException:
+            if self.fmt != "bag":
+                self._close_quietly(self._stream)
+            raise
         finally:
             self._remove_partials()
         return self.path
@@ -146,12 +158,17 @@ class RecordingWriter:
     def abort(self) -> None:
         """Give up: close what is open and remove the partial files, leaving nothing at `path`."""
         try:
-            if self.fmt == "bag":
-                self._bag.close()
-            else:
-                self._stream.close()
+            self._close_quietly(self._bag if self.fmt == "bag" else self._stream)
         finally:
             self._remove_partials()
+
+    @staticmethod
+    def _close_quietly(f: Any) -> None:
+        """Close a file given up on: what it still held cannot reach a full disk, and it is deleted anyway."""
+        try:
+            f.close()
+        except OSError:
+            pass
 
     def _remove_partials(self) -> None:
         for tmp in (self._tmp, self._side_tmp):

@@ -10,7 +10,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ..errors import WorkbenchError
-from ..files import install, partial_path, remove
+from ..files import install, library_write_error, partial_path, remove
 
 # The review's timeline: the recording's capture stamps. Not "log_time": that is rerun's own automatic timeline (the
 # wall-clock moment of each log call), which would put the review's frames years from the recording's plots.
@@ -30,7 +30,13 @@ class RrdSink:
         self.rec.set_log_tick_enabled(False)
         self.tmp = partial_path(self.path) if self.path is not None else None
         if self.tmp is not None:
-            self.rec.save(self.tmp, default_blueprint=blueprint)
+            try:
+                self.rec.save(self.tmp, default_blueprint=blueprint)
+            except (OSError, RuntimeError) as e:  # rerun's own errors are RuntimeErrors quoting the OS's
+                self.rec.memory_recording().drain_as_bytes()  # what it held for the file, dropped without a warning
+                self.rec.disconnect()
+                remove(self.tmp)
+                raise self._write_error(e) from None
         elif spawn:
             try:
                 self.rec.spawn(default_blueprint=blueprint)
@@ -41,16 +47,28 @@ class RrdSink:
 
     def close(self) -> int:
         """Finish the recording; the size written in bytes (0 for a spawned viewer)."""
-        self.rec.flush()
-        self.rec.disconnect()
-        if self.path is None or self.tmp is None:
-            return 0
-        install(self.tmp, self.path)
+        try:
+            self.rec.flush()
+            self.rec.disconnect()
+            if self.path is None or self.tmp is None:
+                return 0
+            install(self.tmp, self.path)
+        except (OSError, RuntimeError) as e:
+            if self.tmp is None:
+                raise
+            remove(self.tmp)
+            raise self._write_error(e) from None
         return self.path.stat().st_size
+
+    def _write_error(self, e: OSError | RuntimeError) -> WorkbenchError:
+        assert self.path is not None
+        return library_write_error(e, self.path)
 
     def abort(self) -> None:
         try:
             self.rec.disconnect()
+        except (OSError, RuntimeError):
+            pass  # what it still held could not be written (a full disk); the file is deleted anyway
         finally:
             if self.tmp is not None:
                 remove(self.tmp)
