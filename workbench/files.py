@@ -94,12 +94,13 @@ def writing(path: str | os.PathLike, *temporaries: str | os.PathLike) -> Iterato
     for `path`, for a file under it, or under its temporary (`partial_path`, and `temporaries`), or one naming no
     file (a write to an open file: ENOSPC, EDQUOT). One naming another file (an input) is left as it is."""
     path = Path(path)
-    places = [path, partial_path(path), *map(Path, temporaries)]
+    places = [Path(os.path.abspath(p)) for p in (path, partial_path(path), *temporaries)]
     try:
         yield
     except OSError as e:
-        named = [Path(os.fsdecode(f)) for f in (e.filename, e.filename2) if f is not None]
-        if named and not any(f == p or f.is_relative_to(p) for f in named for p in places):
+        named = [Path(os.path.abspath(os.fsdecode(f))) for f in (e.filename, e.filename2)
+                 if isinstance(f, (str, bytes, os.PathLike))]
+        if named and not any(f.is_relative_to(p) for f in named for p in places):
             raise
         raise write_error(e, path) from None
 

@@ -48,10 +48,10 @@ def test_a_failed_recording_keeps_the_others_shards_and_resume_completes_them(fl
     res = run(*args, "--resume")
     assert res.returncode == 0, res.stderr
     # Byte for byte the clean dataset, but for the recording's path in the info.json files (the replaced copy lies
-    # in another folder).
+    # in another folder), and so the dataset's info.json's own sha256 beside it.
     mine, theirs = digest(out), digest(clean)
     assert mine.keys() == theirs.keys()
-    assert {k for k in mine if mine[k] != theirs[k]} == {"info.json", "shards/00001/info.json"}
+    assert {k for k in mine if mine[k] != theirs[k]} == {"info.json", "info.sha256", "shards/00001/info.json"}
     assert load(out).info.sources[1].sha256 == load(clean).info.sources[1].sha256
     for n, ino in kept.items():  # the kept shards were reused, not made again
         assert (out / "shards" / n / "patches.npy").stat().st_ino == ino

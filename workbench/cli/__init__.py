@@ -58,7 +58,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     except OSError as e:  # what the OS refused that no writer named as its output: still one line, naming the file
-        where = next((os.fsdecode(f) for f in (e.filename, e.filename2) if f is not None), None)
+        where = next((os.fsdecode(f) for f in (e.filename, e.filename2) if isinstance(f, (str, bytes, os.PathLike))),
+                     None)
         print(f"workbench {args.command}: error: {WorkbenchError(os_error_text(e), where)}", file=sys.stderr)
         return 1
     finally:

@@ -37,14 +37,14 @@ def check_same_groups(paths: Sequence[str | Path], config: IngestConfig,
     differ, naming one of each kind. A recording that cannot be read is left to fail in its own task."""
     kinds: dict[tuple[tuple[str, bool], ...], list[str]] = {}
     if existing is not None:
-        kinds[tuple(existing[1].items())] = [existing[0]]
+        kinds[tuple(sorted(existing[1].items()))] = [existing[0]]
     for path in paths:
         try:
             with open_recording(path) as rec:
                 groups = expected_groups(rec, resolve(rec, config.topics))
         except WorkbenchError:
             continue
-        kinds.setdefault(tuple(groups.items()), []).append(str(path))
+        kinds.setdefault(tuple(sorted(groups.items())), []).append(str(path))
     if len(kinds) < 2:
         return
     listing = " vs ".join(f"{_names(names)} ({groups_text(dict(groups))})" for groups, names in kinds.items())
