@@ -83,3 +83,22 @@ def test_a_deployment_recording_starts_with_the_robot_standing(env2, tmp_path):
     est = np.stack([np.interp(steps[inside], t, odom[:, k]) for k in (1, 2)], 1)
     assert np.abs(est - trial.path[inside]).max() < 0.03
     assert counts[topics.imu] == pytest.approx(200 * (trial.duration_s + 3.0), abs=3)
+
+
+def test_an_off_route_walk_is_as_long_as_asked(tmp_path):
+    """The supplement's and the data-budget bench's walks: L metres (or S seconds) of walking after the standstill,
+    on the terrain's own ground."""
+    from workbench.evaluate.deploy import off_route_walk
+
+    w = off_route_walk("bush", "night", 7, tmp_path / "w.mcap", metres=3.0, standstill_s=2.0)
+    assert set(w["walked_m"]) == {"bush"} and w["walked_m"]["bush"] == pytest.approx(3.0, abs=0.02)
+    with open_recording(tmp_path / "w.mcap") as rec:
+        odom = np.array([(m.log_time_ns, m.msg.pose.pose.position.x) for m in rec.messages("/odom")])
+        assert rec.metadata["workbench.simulation"]["lighting"] == "night"
+    t = (odom[:, 0] - START_NS) / 1e9
+    assert np.ptp(odom[t < 1.9, 1]) == 0 and np.ptp(odom[t > 2.5, 1]) > 1.0
+    assert t[-1] == pytest.approx(w["duration_s"], abs=0.1) and w["duration_s"] > 2.0
+    s = off_route_walk("bush", "day", 7, tmp_path / "s.mcap", seconds=4.0)
+    assert s["duration_s"] == pytest.approx(4.0, abs=0.01) and 1.0 < s["walked_m"]["bush"] < 4.8
+    with pytest.raises(ValueError, match="exactly one"):
+        off_route_walk("bush", "day", 7, tmp_path / "x.mcap")
