@@ -37,10 +37,13 @@ test: lint
 
 # The tests that pin what the simulator and ingest make (values, bytes) and that they make the same bytes twice,
 # with numpy, OpenBLAS, OpenCV and torch held to AVX2 (x86-64) or NEON (aarch64) by scripts/narrow_simd.py: a pin
-# that holds only on the CPU kind it was made on fails here before it lands (README, "Determinism"). ~1 min.
+# that holds only on the CPU kind it was made on fails here before it lands (README, "Determinism"); and the smallest
+# sample recording regenerated with OpenCV's SIMD off altogether, its camera frames within the pixel tolerance
+# (as on aarch64, whose NEON kernels render otherwise). ~1 min.
 NARROW_SIMD_TESTS := tests/test_recordings.py tests/ingest/test_sample_logs.py \
 	tests/sim/test_simulate.py::test_same_seed_same_bytes \
-	tests/ingest/test_pipeline.py::test_deterministic_and_parallel_shards_match
+	tests/ingest/test_pipeline.py::test_deterministic_and_parallel_shards_match \
+	tests/test_narrow_simd.py::test_regenerating_with_opencv_simd_off_gives_the_same_messages
 test-narrow-simd: $(STAMP)
 	env $$($(BIN)/python scripts/narrow_simd.py) $(BIN)/python -m pytest -q -n 2 --dist loadfile $(NARROW_SIMD_TESTS)
 

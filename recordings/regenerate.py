@@ -2,7 +2,8 @@
 
 Each entry's command is run exactly as written in manifest.json; `--check` regenerates into a temporary
 folder and compares instead of overwriting: the same bytes, or else (on another CPU kind, whose numpy rounds the
-proprioception's last bits otherwise) the same messages with floats within workbench.ros.compare.TOLERANCE.
+proprioception's last bits otherwise, or whose OpenCV renders a few pixels otherwise) the same messages with floats
+within workbench.ros.compare.TOLERANCE and camera pixels within workbench.ros.compare.FRAME_TOLERANCE.
 """
 
 from __future__ import annotations
@@ -76,9 +77,12 @@ def main() -> int:
                     verdict = "same bytes"
                 else:
                     cmp = compare_recordings(HERE / entry["file"], path)
-                    moved = ", ".join(f"{t} {d.differing}/{d.messages} (max {d.max_abs:.2g}, "
-                                      f"scaled {d.max_scaled:.2g})" for t, d in cmp.topics.items() if d.differing)
-                    verdict = f"same messages, floats moved: {moved}" if cmp.same else f"DIFFERENT: {cmp.problem}"
+                    moved = ", ".join(f"{t} {d.differing}/{d.messages} ("
+                                      + (f"pixels off {d.max_pixels_off:.2%}, mean {d.max_pixel_mean:.2g} levels"
+                                         if d.max_pixels_off or d.max_pixel_mean else
+                                         f"max {d.max_abs:.2g}, scaled {d.max_scaled:.2g}") + ")"
+                                      for t, d in cmp.topics.items() if d.differing)
+                    verdict = f"same messages, moved: {moved}" if cmp.same else f"DIFFERENT: {cmp.problem}"
                     bad += not cmp.same
                 if "sidecar" in entry and sha256(Path(tmp) / entry["sidecar"]["file"]) != entry["sidecar"]["sha256"]:
                     verdict += "; sidecar DIFFERENT"

@@ -1,13 +1,20 @@
 """scripts/narrow_simd.py: the environment it prints starts numpy, OpenCV and OpenBLAS, and holds them to AVX2 on
-x86-64 (nothing above the baseline on aarch64), so `make test-narrow-simd` really runs the pins on a narrower CPU."""
+x86-64 (nothing above the baseline on aarch64), so `make test-narrow-simd` really runs the pins on a narrower CPU;
+and the smallest sample recording regenerated with OpenCV's SIMD off altogether (`make test-narrow-simd` runs that
+test too) still has the committed one's messages: its camera frames other bytes, their pixels within
+compare.FRAME_TOLERANCE, as where OpenCV runs other kernels than x86-64's (aarch64: NEON)."""
 
 from __future__ import annotations
 
 import json
 import os
+import platform
+import shlex
 import subprocess
 import sys
 from pathlib import Path
+
+from tests.test_recordings import ROOT, SMALLEST, assert_same_messages
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "narrow_simd.py"
 
@@ -42,3 +49,23 @@ def test_the_narrowed_environment_takes_effect():
         assert narrow["numpy"] == ["X86_V3"] and env["ATEN_CPU_CAPABILITY"] == "avx2"
         assert narrow["openblas"] == ["Haswell"]
         assert "*AVX2" in narrow["opencv"] and not [f for f in narrow["opencv"] if "AVX512" in f and "?" not in f]
+
+
+# The manifest's command, run with OpenCV's plain C++ kernels: cv2.setUseOptimized(False) before workbench imports.
+SIMD_OFF = """
+import sys, cv2
+cv2.setUseOptimized(False)
+from workbench.cli import main
+code = main(sys.argv[1:])
+assert not cv2.useOptimized(), "something turned OpenCV's SIMD back on"
+raise SystemExit(code)
+"""
+
+
+def test_regenerating_with_opencv_simd_off_gives_the_same_messages(tmp_path):
+    argv = shlex.split(SMALLEST["command"].replace("--out recordings/", f"--out {tmp_path}/"))
+    subprocess.run([sys.executable, "-c", SIMD_OFF, *argv[1:]], check=True, cwd=ROOT.parent)
+    cmp = assert_same_messages(ROOT / SMALLEST["file"], tmp_path / SMALLEST["file"], frames_exact=False)
+    frames = [d for t, d in cmp.topics.items() if "camera" in t and "camera_info" not in t]
+    if platform.machine().lower() in ("x86_64", "amd64"):  # measured there: every frame other bytes, pixels moved
+        assert frames and all(d.differing == d.messages and d.max_pixel_mean > 0 for d in frames)

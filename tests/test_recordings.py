@@ -1,16 +1,18 @@
 """The committed sample recordings: the manifest is true, and the simulator still makes the same recordings: the
-same messages as the committed ones (floats within a tolerance: README, "Determinism"), the same bytes twice on one
-machine."""
+same messages as the committed ones (floats and camera pixels within a tolerance: README, "Determinism"), the same
+bytes twice on one machine."""
 
 from __future__ import annotations
 
 import hashlib
 import json
+import platform
 import shlex
 import subprocess
 import sys
 from pathlib import Path
 
+import cv2
 import pytest
 from mcap.reader import make_reader
 
@@ -76,16 +78,33 @@ def regenerated(tmp_path_factory) -> Path:
     return regenerate(SMALLEST, tmp_path_factory.mktemp("regenerated"))
 
 
-def test_regenerating_a_recording_gives_the_same_messages(regenerated):
-    """Message by message against the committed file: topics, types, log times, stamps, names and camera frames
-    exactly, the proprioceptive floats within compare.TOLERANCE (on another CPU kind they differ in the last bits:
-    numpy's AVX-512 exp, log and arctan round otherwise than the C library's)."""
-    cmp = compare_recordings(ROOT / SMALLEST["file"], regenerated)
+def opencv_x86_simd() -> bool:
+    """Whether cv2's warps run the x86-64 AVX2 (or AVX-512) kernels the committed frames were rendered with."""
+    features = cv2.getCPUFeaturesLine().split()  # dispatched ones start with *, unavailable ones end with ?
+    return platform.machine().lower() in ("x86_64", "amd64") and cv2.useOptimized() and "*AVX2" in features
+
+
+def assert_same_messages(committed: Path, regenerated: Path, frames_exact: bool):
+    """Message by message: topics, types, log times, stamps, names, camera info and image formats and sizes
+    exactly, the proprioceptive floats within compare.TOLERANCE, the camera frames' pixels within
+    compare.FRAME_TOLERANCE, and their bytes too where `frames_exact`."""
+    cmp = compare_recordings(committed, regenerated)
     assert cmp.same, cmp.problem
-    with open_recording(ROOT / SMALLEST["file"]) as rec:
+    with open_recording(committed) as rec:
         assert {t: d.messages for t, d in cmp.topics.items()} == {t.name: t.count for t in rec.topics}
     camera = [t for t in cmp.topics if "camera" in t]
-    assert camera and all(cmp.topics[t].differing == 0 for t in camera)  # frames and their info: bytes everywhere
+    assert camera and all(cmp.topics[t].differing == 0 for t in camera if "camera_info" in t)
+    if frames_exact:
+        assert all(cmp.topics[t].differing == 0 for t in camera)
+    return cmp
+
+
+def test_regenerating_a_recording_gives_the_same_messages(regenerated):
+    """Against the committed file, message by message: the proprioceptive floats within compare.TOLERANCE (on
+    another CPU kind they differ in the last bits: numpy's AVX-512 exp, log and arctan round otherwise than the C
+    library's), the camera frames byte for byte where OpenCV runs its x86-64 AVX2 / AVX-512 kernels, their pixels
+    within compare.FRAME_TOLERANCE elsewhere (tests/test_narrow_simd.py: with OpenCV's SIMD off)."""
+    assert_same_messages(ROOT / SMALLEST["file"], regenerated, frames_exact=opencv_x86_simd())
 
 
 def test_regenerating_a_recording_twice_gives_the_same_bytes(regenerated, tmp_path):
