@@ -20,6 +20,7 @@ import numpy as np
 
 from workbench.adapt.choices import BALANCE
 from workbench.adapt.pipeline import AdaptConfig, adapt
+from workbench.errors import WorkbenchError
 from workbench.evaluate.closed_loop import LoopConfig, run_trial
 from workbench.evaluate.deploy import off_route_walk
 from workbench.evaluate.metrics import trial_metrics
@@ -46,8 +47,15 @@ def point(suite: Suite, env: str, metres: float, balance: str, trials: int, worl
         walks.append(json.loads(meta.read_text()))
     truth = OPERATOR_TRUTH.restricted(suite.known_terrains | world_terrains())
     t0 = time.perf_counter()
-    plus, report = adapt(suite.model_path, suite.known, [w["recording"] for w in walks], AdaptConfig(balance=balance),
-                         heldout=[str(p) for p in suite.heldout(world)], truth=truth)
+    walked = {t: round(sum(w["walked_m"].get(t, 0.0) for w in walks), 2) for t in novel}
+    try:
+        plus, report = adapt(suite.model_path, suite.known, [w["recording"] for w in walks],
+                             AdaptConfig(balance=balance), heldout=[str(p) for p in suite.heldout(world)], truth=truth)
+    except WorkbenchError as e:  # e.g. a walk so short that no camera frame saw any of its patches
+        return {"env": env, "world_seed": world_seed, "metres": metres, "balance": balance, "walked_m": walked,
+                "n_novel_samples": 0, "n_train_extrapolated": 0, "clusters": [], "retrained": False,
+                "rank_acc_before": None, "rank_acc_after": None, "cost_after": {}, "aligned_pct": None, "trials": 0,
+                "adapt_s": round(time.perf_counter() - t0, 1), "error": str(e)}
     oos = report.metrics_out_of_sample
     assert oos is not None
     after = oos.after if oos.after is not None else oos.before
@@ -59,7 +67,7 @@ def point(suite: Suite, env: str, metres: float, balance: str, trials: int, worl
                                          trial.reached_goal, trial.duration_s, goal=world.goal).aligned_pct)
     ranked = [c for c in report.clusters if c.assigned_rank is not None]
     return {"env": env, "world_seed": world_seed, "metres": metres, "balance": balance,
-            "walked_m": {t: round(sum(w["walked_m"].get(t, 0.0) for w in walks), 2) for t in novel},
+            "walked_m": walked,
             "n_novel_samples": report.n_novel_samples, "n_train_extrapolated": sum(c.n_train or 0 for c in ranked),
             "clusters": [(c.name, c.n_samples, c.decision) for c in report.clusters], "retrained": plus is not None,
             "rank_acc_before": oos.before.rank_acc_vis, "rank_acc_after": after.rank_acc_vis,
@@ -74,9 +82,10 @@ def table(points: list[dict]) -> str:
     for p in points:
         al = "-" if p["aligned_pct"] is None else f"{p['aligned_pct']:.1f}%"
         acc = "-" if p["rank_acc_after"] is None else f"{p['rank_acc_after']:.2f}"
+        before = "-" if p["rank_acc_before"] is None else f"{p['rank_acc_before']:.2f}"
         costs = ", ".join(f"{t} {c:.3f}" for t, c in p["cost_after"].items())
         rows.append(f"{p['env']:<5} {p['metres']:>4g} {p['balance']:<8} {p['n_novel_samples']:>5} "
-                    f"{p['n_train_extrapolated']:>7} {p['rank_acc_before']:>10.2f} {acc:>9} {al:>8}  {costs}")
+                    f"{p['n_train_extrapolated']:>7} {before:>10} {acc:>9} {al:>8}  {costs or p.get('error', '')}")
     return "\n".join(rows)
 
 

@@ -66,6 +66,15 @@ def test_decisions(adapted, novel_sources, trained_model):
     assert any(c["decision"] == "no_match" for c in report["clusters"]) and report["needs_operator_label"]
 
 
+def test_adapted_utility_keeps_the_base_models_level(adapted, trained_model, known_datasets):
+    """anchor=base: the known data's mean utility is the base model's, so the planner weighs preferences as before."""
+    out, _ = adapted
+    ds = load_dataset([str(p) for p in known_datasets])
+    means = [float(load(m).embed_views(np.asarray(ds.patches), ds.views)[1].mean()) for m in (trained_model, out)]
+    assert means[1] == pytest.approx(means[0], abs=1e-3)
+    assert load(out).meta.adaptation.anchor == "base"
+
+
 def test_adapted_utility_ranks_the_novel_terrain(adapted, novel_sources, known_datasets):
     out, _ = adapted
     plus = load(out)
@@ -173,7 +182,8 @@ def test_damaged_known_patches_refused(trained_model, known_datasets, novel_sour
 def test_every_novel_sample_is_accounted_for_in_retraining(adapted):
     """Per cluster: its seconds and metres, and where its samples went; an extrapolated cluster always trains."""
     _, report = adapted
-    assert report["balance"] == "clusters" and report["novel_split"] == "train"
+    assert report["balance"] == "clusters" and report["novel_split"] == "train" and report["anchor"] == "base"
+    assert isinstance(report["level_shift"], float)
     ranked = [c for c in report["clusters"] if c["assigned_rank"] is not None]
     assert ranked
     for c in report["clusters"]:

@@ -58,7 +58,8 @@ def label(model_path: str, cluster: str, *, terrain: str | None = None, rank: in
     sources = _novel(ad, novel)
     heldout, truth, notes = _heldout(ad.metrics_out_of_sample)
     cfg = AdaptConfig(mu=ad.mu, seed=ad.seed, rule=ad.rule, feature_guard=ad.feature_guard,
-                      keep_familiar=ad.keep_familiar, balance=ad.balance, novel_split=ad.novel_split)
+                      keep_familiar=ad.keep_familiar, balance=ad.balance, novel_split=ad.novel_split,
+                      anchor=ad.anchor)
     new, report = adapt(base_path, known_paths, sources, cfg, log=log, heldout=heldout, truth=truth,
                         answers=[*ad.answers, answer], digests=[s.sha256 for s in ad.novel_sources])
     _check_same_clusters(ad, report.clusters, sources)

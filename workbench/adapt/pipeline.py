@@ -34,7 +34,7 @@ from ..models.preferences import Preferences
 from ..models.training import TrainConfig, TrainingData, config_of, split, train
 from . import answers as A
 from . import novelty as N
-from .choices import BALANCE, DEFAULT_BALANCE, DEFAULT_NOVEL_SPLIT, NOVEL_SPLITS
+from .choices import ANCHORS, BALANCE, DEFAULT_ANCHOR, DEFAULT_BALANCE, DEFAULT_NOVEL_SPLIT, NOVEL_SPLITS
 from .clustering import ClusterConfig, cluster, feel_coordinates
 from .extrapolate import FeelReference, decide
 from .heldout import load_heldout, metrics_of
@@ -69,6 +69,10 @@ class AdaptConfig:
     # early stopping stay on the known terrains and the familiar samples), or "stretches", the ordinary rule (the
     # end of each stretch to validation, a guard before it), which can leave a cluster of a few metres with none.
     novel_split: str = DEFAULT_NOVEL_SPLIT
+    # The retrained u_vis's level: "base", shifted so that the known data's mean utility is the base model's (the
+    # ranking loss leaves the level free, and exp(-u) is read against distance by the planner: adapted in world 1
+    # of environment 2, every terrain came out ~8× cheaper than PATERN⁻ made it); "none", as retraining left it.
+    anchor: str = DEFAULT_ANCHOR
     # An extrapolated cluster with fewer training samples than this is named in a warning (what to record more of).
     min_train_samples: int = 50
 
@@ -77,6 +81,8 @@ class AdaptConfig:
             raise WorkbenchError(f"rule must be one of {', '.join(N.RULES)}, not {self.rule!r}")
         if self.balance not in BALANCE:
             raise WorkbenchError(f"balance must be one of {', '.join(BALANCE)}, not {self.balance!r}")
+        if self.anchor not in ANCHORS:
+            raise WorkbenchError(f"anchor must be one of {', '.join(ANCHORS)}, not {self.anchor!r}")
         if self.novel_split not in NOVEL_SPLITS:
             raise WorkbenchError(f"novel_split must be one of {', '.join(NOVEL_SPLITS)}, not {self.novel_split!r}")
 
@@ -125,7 +131,7 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
     report = AdaptReport(
         model=model_path, known=known, novel=sources, mu=cfg.mu, rule=cfg.rule, feature_guard=cfg.guard,
         keep_familiar=cfg.keep_familiar, calibration=cal.record(), n_novel_samples=int(len(flagged)),
-        balance=cfg.balance, novel_split=cfg.novel_split,
+        balance=cfg.balance, novel_split=cfg.novel_split, anchor=cfg.anchor,
         n_flagged=int(flagged.sum()), novel_stretches=_ranges(flagged, d.source, d.time_s, novel.names),
         per_source=[SourceNovelty(novel.names[s], int((d.source == s).sum()), float(flagged[d.source == s].mean()),
                                   {k: float(m[d.source == s].mean()) for k, m in by_signal.items()})
@@ -200,7 +206,12 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
                       datasets=[dataset_ref(k) for k in known], feature_groups=b.feature_groups, patch=b.patch,
                       ingest_config=b.ingest_config, preferences_file=b.preferences_file,
                       base_preferences=prefs.to_json())
-    plus = train(agg, draft, tcfg, log=log, base=base, train_only=train_only)
+    level = None
+    if cfg.anchor == "base":  # the known samples' mean utility as the base model gives it
+        level = (np.arange(len(kdata.labels)), float(base.embed_views(kdata.patches, kdata.views)[1].mean()))
+    plus = train(agg, draft, tcfg, log=log, base=base, train_only=train_only, level=level)
+    if plus.meta.training is not None:
+        report.level_shift = plus.meta.training.history["u_vis"].get("level_shift")
     known_after = N.scores(plus, take_rows(kdata.patches, va), kdata.views[va], kdata.features[va])
     cal_after = N.calibrate(plus, known_after, kdata.labels[va], kdata.source[va], kdata.time_s[va], cfg.novelty)
     after = N.scores(plus, d.patches, d.views, d.features, cal_after)
@@ -224,7 +235,7 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
         base_model=model_path, calibration=report.calibration, clusters=report.clusters, base_metrics=b.metrics,
         novel_sources=[NovelSource(n, h) for n, h in zip(sources, novel.digests)], mu=cfg.mu, rule=cfg.rule,
         feature_guard=cfg.guard, keep_familiar=cfg.keep_familiar, familiar=report.familiar or {},
-        balance=cfg.balance, novel_split=cfg.novel_split,
+        balance=cfg.balance, novel_split=cfg.novel_split, anchor=cfg.anchor,
         metrics_before=report.metrics_before, metrics_after=report.metrics_after,
         metrics_out_of_sample=report.metrics_out_of_sample, seed=cfg.seed, base_sha256=sha256(model_path),
         answers=list(answers or []))

@@ -46,6 +46,8 @@ class AdaptReport:
     answers: list[OperatorAnswer] | None = None  # an operator's, that replaced decisions (`workbench label`)
     balance: str | None = None  # retraining's sampling: clusters | none
     novel_split: str | None = None  # how extrapolated clusters were split in retraining: train | stretches
+    anchor: str | None = None  # the retrained utility's level: base | none
+    level_shift: float | None = None  # what anchoring subtracted from u_vis's last bias (None: not anchored)
     warnings: list[str] = field(default_factory=list)  # clusters too small to carry their preference
 
 
@@ -88,8 +90,9 @@ def _clusters(report: AdaptReport) -> list[str]:
                      + ", ".join(f"{t} {n}" for t, n in report.familiar.items()))
     accounted = [c for c in report.clusters if c.n_train is not None]
     if accounted:
+        shift = "" if report.level_shift is None else f", u_vis level moved {-report.level_shift:+.2f} to the base's"
         lines.append(f"in retraining (novel clusters split: {report.novel_split}, sampling balanced by: "
-                     f"{report.balance}):")
+                     f"{report.balance}{shift}):")
         lines += [f"  {c.name}: {c.n_samples} samples, {c.seconds:.1f} s, {c.metres:.1f} m -> {c.n_train} train, "
                   f"{c.n_val} validation, {c.n_dropped} dropped by the guard" for c in accounted]
     lines += report.warnings

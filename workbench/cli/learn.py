@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..adapt.choices import BALANCE, DEFAULT_BALANCE, DEFAULT_NOVEL_SPLIT, NOVEL_SPLITS
+from ..adapt.choices import ANCHORS, BALANCE, DEFAULT_ANCHOR, DEFAULT_BALANCE, DEFAULT_NOVEL_SPLIT, NOVEL_SPLITS
 from ..devices import DEVICES, resolve_device
 from ..errors import WorkbenchError
 from ..files import check_out, write_text
@@ -60,6 +60,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--novel-split", choices=NOVEL_SPLITS, default=DEFAULT_NOVEL_SPLIT,
                    help="extrapolated clusters in retraining: train (default; every sample trains, validation stays "
                         "on the known terrains) or stretches (the ordinary 75/25 rule with its guard)")
+    a.add_argument("--anchor", choices=ANCHORS, default=DEFAULT_ANCHOR,
+                   help="the retrained u_vis's level: base (default; the known data's mean utility kept at the base "
+                        "model's, so the planner weighs preferences as before) or none (where retraining left it)")
     a.add_argument("--heldout", nargs="+", metavar="DATASET",
                    help="labeled datasets adaptation never sees: both models are measured on them (needs --truth)")
     a.add_argument("--truth", metavar="PREFS.toml",
@@ -138,7 +141,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         raise WorkbenchError(f"--threshold must be positive, not {args.threshold}")
     cfg = AdaptConfig(mu=args.threshold, seed=args.seed, rule=args.rule, feature_guard=not args.no_feature_guard,
                       keep_familiar=not args.no_keep_familiar, device=resolve_device(args.device),
-                      balance=args.balance, novel_split=args.novel_split)
+                      balance=args.balance, novel_split=args.novel_split, anchor=args.anchor)
     with full_verification(not args.no_verify):
         plus, report = adapt(args.model, args.known, args.novel, cfg, log=None if args.quiet else _log,
                              retrain=not args.dry_run,

@@ -8,7 +8,7 @@ METHOD_NAMES = {"geometric": "Geometric-Only", "rca": "RCA", "fully_supervised":
 ABLATIONS = {"patern+/rule=paper": "PATERN⁺ rule=paper", "patern+/no_guard": "PATERN⁺ no feature guard",
              "patern+/no_familiar": "PATERN⁺ no keep_familiar", "patern+/no_jitter": "PATERN⁺ no f_pro jitter",
              "patern+/balance=none": "PATERN⁺ balance=none", "patern+/novel_split=stretches":
-             "PATERN⁺ novel_split=stretches"}
+             "PATERN⁺ novel_split=stretches", "patern+/anchor=none": "PATERN⁺ anchor=none"}
 # `evaluate --adapt-world-seed A`: PATERN⁺ adapted on deployments in world A, scored in the world evaluated.
 CROSS_WORLD = "patern+/other_world"
 # `evaluate --supplement S`: PATERN⁺ adapted on the deployments plus an S s unlabelled walk per novel terrain.

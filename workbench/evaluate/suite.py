@@ -52,6 +52,7 @@ ABLATION_SETTINGS: dict[str, tuple[dict, bool]] = {
     "patern+/no_jitter": ({}, True),
     "patern+/balance=none": ({"balance": "none"}, False),
     "patern+/novel_split=stretches": ({"novel_split": "stretches"}, False),
+    "patern+/anchor=none": ({"anchor": "none"}, False),
     SUPPLEMENT: ({}, False),  # PATERN⁺'s settings; its sources add the supplementary walks
     **{row: ({}, False) for row in ROUNDS},  # PATERN⁺'s settings; its sources add the earlier rounds' deployments
 }

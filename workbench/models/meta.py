@@ -154,6 +154,7 @@ class Adaptation:
     answers: list[OperatorAnswer] = field(default_factory=list)  # the operator's, in the order given
     balance: str = "none"  # retraining's sampling (absent before it was selectable: uniform, the paper's)
     novel_split: str = "stretches"  # (absent before it was selectable: the ordinary rule)
+    anchor: str = "none"  # the utility level (absent before it was anchored: where retraining left it)
 
 
 @dataclass

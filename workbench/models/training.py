@@ -17,6 +17,7 @@ from ..adapt.choices import BALANCE
 from ..datasets.patch_store import Patches
 from ..errors import WorkbenchError
 from . import metrics as M
+from .level import anchor_level
 from .meta import Metrics, ModelMeta, TrainingRecord
 from .model import PaternModel
 from .networks import Architecture
@@ -310,10 +311,12 @@ def train_utility_pro(model: PaternModel, phi_pro: np.ndarray, target: np.ndarra
 
 def train(data: TrainingData, meta: ModelMeta, cfg: TrainConfig, *, log: Callable[[str], None] | None = None,
           arch: Architecture | None = None, base: PaternModel | None = None,
-          train_only: np.ndarray | None = None) -> PaternModel:
+          train_only: np.ndarray | None = None, level: tuple[np.ndarray, float] | None = None) -> PaternModel:
     """PATERN⁻ from labeled data and the operator's ranking (`meta.preferences`; `meta` also carries the
     provenance). With `base` (adaptation, PATERN⁺): f_pro and the feature normalisation of `base` are kept, and
-    f_vis, u_vis and u_pro are trained anew on `data`. `train_only`: samples that train whatever `split` says."""
+    f_vis, u_vis and u_pro are trained anew on `data`. `train_only`: samples that train whatever `split` says.
+    `level` (rows, target): u_vis is shifted, before u_pro learns from it, so that its mean over those samples is
+    the target (`anchor_level`)."""
     torch.manual_seed(cfg.seed)
     torch.set_num_threads(cfg.threads)
     torch.use_deterministic_algorithms(True)
@@ -346,6 +349,9 @@ def train(data: TrainingData, meta: ModelMeta, cfg: TrainConfig, *, log: Callabl
     r_tr = np.repeat(ranks[tr], data.views.shape[1])[tv]
     l_tr = np.repeat(data.labels[tr], data.views.shape[1])[tv]
     history["u_vis"] = train_utility_vis(model, phi_tr, r_tr, phi_all[va], ranks[va], cfg, rng, log, l_tr)
+    if level is not None:
+        rows, target = level
+        history["u_vis"]["level_shift"] = anchor_level(model, phi_views[rows], data.views[rows], target)
     u = model.utility_vis(phi_views.reshape(-1, phi_views.shape[-1])).reshape(data.views.shape)
     u_target = (u * data.views).sum(1) / np.maximum(data.views.sum(1), 1)
     phi_pro = model.embed_features(data.features)
