@@ -13,6 +13,7 @@ from typing import Any
 from ..errors import WorkbenchError
 from ..executors import EXECUTORS
 from ..files import check_out
+from ..ingest.robot import PRESETS as ROBOTS
 from ..ros.topics import PROFILES
 from .common import command, output_flags, progress_bar
 
@@ -47,8 +48,12 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--out", required=True, help="dataset folder to create")
     g.add_argument("--terrain", help="label every sample with this terrain (a log on one terrain)")
     g.add_argument("--labels", help="CSV of start,end,terrain (seconds from each recording's start)")
-    g.add_argument("--topics", help="TOML: [topics] role = name overrides; also [sampling], [features], "
+    g.add_argument("--topics", help="TOML: [topics] role = name overrides; also [robot], [sampling], [features], "
                                     "[camera_fallback], [gaps] tables")
+    g.add_argument("--robot", metavar="NAME|FILE.toml",
+                   help=f"whose log: a preset ({', '.join(ROBOTS)}; default spot) or a TOML file with a [robot] "
+                        "table (joints, joint_fields, groups, feet_type, feet_field, feet, body_frame; preset = NAME "
+                        "starts from a preset); replaces the --topics file's [robot]")
     g.add_argument("--jobs", type=int, default=1,
                    help="recordings processed at once (default 1; with --executor ray, default: the cluster's CPUs)")
     g.add_argument("--executor", choices=EXECUTORS, default="local",
@@ -163,9 +168,8 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 def cmd_ingest(args: argparse.Namespace) -> int:
     """Turn recordings into a dataset of footprint patches paired with proprioceptive features, one shard per
     recording in input order."""
-    from ..config import load_config
     from ..executors import make_executor
-    from ..ingest.config import IngestConfig
+    from ..ingest.config import load_ingest_config
     from ..ingest.fleet import ingest
     from ..ingest.labels import check_terrain_name, read_label_ranges
     from ..ingest.pipeline import Labels
@@ -173,9 +177,7 @@ def cmd_ingest(args: argparse.Namespace) -> int:
 
     if args.terrain is not None and args.labels:
         raise WorkbenchError("give --terrain or --labels, not both")
-    config = IngestConfig()
-    if args.topics:
-        config = load_config(IngestConfig, args.topics)
+    config = load_ingest_config(args.topics, args.robot)
     if args.jobs < 1:
         raise WorkbenchError(f"--jobs must be at least 1, not {args.jobs}")
     executor = make_executor(args.executor, args.jobs, args.address)

@@ -1,12 +1,15 @@
-"""Ingest settings, with the paper's and the original code's values as defaults; a TOML file's tables (topics,
-sampling, features, camera_fallback, gaps) override them."""
+"""Ingest settings, with the paper's and the original code's values as defaults; a TOML file's tables (robot,
+topics, sampling, features, camera_fallback, gaps) override them."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
+from ..config import from_dict, load_toml
 from ..errors import WorkbenchError
 from .features import FeatureConfig
+from .robot import DEFAULT_ROBOT, SPOT, RobotDescription, preset
 
 
 @dataclass(frozen=True)
@@ -17,7 +20,7 @@ class TopicMap:
     camera_info: str = ""  # sensor_msgs/CameraInfo
     imu: str = ""  # sensor_msgs/Imu
     joints: str = ""  # sensor_msgs/JointState
-    feet: str = ""  # spot_msgs/FootStateArray (optional)
+    feet: str = ""  # the robot's feet_type (Spot: spot_msgs/FootStateArray; optional)
     odometry: str = ""  # nav_msgs/Odometry
     tf: str = ""  # tf2_msgs/TFMessage (optional)
     tf_static: str = ""  # tf2_msgs/TFMessage (optional)
@@ -56,6 +59,7 @@ class GapConfig:
 
 @dataclass(frozen=True)
 class IngestConfig:
+    robot: RobotDescription = SPOT  # whose log it is: joints, groups, feet, body frame ([robot], or --robot)
     topics: TopicMap = field(default_factory=TopicMap)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
     features: FeatureConfig = field(default_factory=FeatureConfig)
@@ -65,6 +69,7 @@ class IngestConfig:
 
     def validate(self) -> None:
         """A one-line error naming the setting by its TOML path, for settings no log can be ingested with."""
+        self.robot.validate()
         s, f = self.sampling, self.features
         checks: list[tuple[str, object, bool, str]] = [  # (setting, value, acceptable, what it must be)
             ("sampling.spacing_m", s.spacing_m, s.spacing_m >= 0.01, "at least 0.01 m"),
@@ -97,3 +102,46 @@ def _show(value: object) -> str:
     if isinstance(value, tuple | list):
         return "[" + ", ".join(map(_show, value)) + "]"
     return f"{value:g}" if isinstance(value, float) else repr(value) if isinstance(value, str) else str(value)
+
+
+def load_ingest_config(topics: str | None = None, robot: str | None = None) -> IngestConfig:
+    """The settings of a topics TOML file (`--topics`) and a robot (`--robot`: a preset name, or a TOML file whose
+    [robot] table replaces the topics file's). A [robot] table may start from a preset (`preset = "go2"`) and
+    change what differs; without one the robot is Spot. Every error names the file and the setting."""
+    data = load_toml(topics) if topics else {}
+    table, source = data.pop("robot", None), topics
+    if robot is not None:
+        if robot.endswith(".toml"):
+            table, source = load_toml(robot).get("robot"), robot
+            if not isinstance(table, dict):
+                raise WorkbenchError("no [robot] table", robot)
+        else:
+            table, source = {"preset": robot}, None
+    try:
+        description = robot_description(table)
+        description.validate()
+    except WorkbenchError as e:
+        if e.path is not None:
+            raise
+        raise WorkbenchError(str(e), source) from None
+    try:
+        config = from_dict(IngestConfig, data, dataclasses.replace(IngestConfig(), robot=description))
+        config.validate()
+    except WorkbenchError as e:
+        if e.path is not None:
+            raise
+        raise WorkbenchError(str(e), topics) from None
+    return config
+
+
+def robot_description(table: dict | None) -> RobotDescription:
+    """A [robot] table's description: its preset (default spot) with the table's other keys in their place."""
+    if table is None:
+        return SPOT
+    if not isinstance(table, dict):
+        raise WorkbenchError("setting 'robot' must be a table")
+    rest = dict(table)
+    name = rest.pop("preset", DEFAULT_ROBOT)
+    if not isinstance(name, str):
+        raise WorkbenchError("setting 'robot.preset' must be a preset's name")
+    return from_dict(RobotDescription, rest, preset(name), "robot.")

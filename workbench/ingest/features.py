@@ -11,6 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
+from .robot import GROUP_NAMES, SPOT, RobotDescription
+
 
 @dataclass(frozen=True)
 class FeatureConfig:
@@ -24,24 +26,30 @@ class FeatureConfig:
     stats: tuple[str, ...] = ("mean", "std")  # statistics of centre and spread per channel
 
 
-# Channel groups and names, in vector order. Inertial and feet are optional: a plain spot_ros2 robot has no IMU,
-# and ROS2 Spot drivers publish no terrain state.
+# The inertial channels (every robot's IMU gives them); the joint and feet channels follow the robot
+# (workbench.ingest.robot). Inertial and feet are optional: a plain spot_ros2 robot has no IMU, and ROS2 Spot drivers
+# publish no terrain state.
 INERTIAL = ("ang_vel_x", "ang_vel_y", "lin_acc_z")
-JOINTS = tuple(f"{leg}_{j}_{q}" for q in ("pos", "vel")
-               for leg in ("front_left", "front_right", "rear_left", "rear_right") for j in ("hip_x", "hip_y", "knee"))
-FEET = ("pen_mean_fl", "pen_mean_fr", "pen_mean_rl", "pen_mean_rr", "contact_fraction", "slip")
-GROUPS = {"inertial": INERTIAL, "joints": JOINTS, "feet": FEET}
+
+
+def channels(group: str, robot: RobotDescription = SPOT) -> tuple[str, ...]:
+    """The channel names of a feature group, in vector order."""
+    if group == "inertial":
+        return INERTIAL
+    return robot.joint_channels() if group == "joints" else robot.feet_channels()
 
 
 def _band_names(bands: tuple[float, ...]) -> list[str]:
     return [f"psd_{lo:g}-{hi:g}Hz" for lo, hi in zip(bands[:-1], bands[1:])]
 
 
-def feature_names(cfg: FeatureConfig, groups: tuple[str, ...] = ("inertial", "joints", "feet")) -> list[str]:
+def feature_names(cfg: FeatureConfig, groups: tuple[str, ...] = GROUP_NAMES,
+                  robot: RobotDescription = SPOT) -> list[str]:
+    """Every column's name (group.channel.feature): the feature schema info.json and model.json record."""
     names = []
     for g in groups:
         bands = cfg.inertial_bands if g == "inertial" else cfg.slow_bands
-        for ch in GROUPS[g]:
+        for ch in channels(g, robot):
             names += [f"{g}.{ch}.{s}" for s in cfg.stats] + [f"{g}.{ch}.{b}" for b in _band_names(bands)]
     return names
 
@@ -66,11 +74,11 @@ def channel_features(x: np.ndarray, rate: float, bands: tuple[float, ...], stats
     return feats.reshape(*feats.shape[:-2], -1)
 
 
-def window_features(inertial: np.ndarray | None, joints: np.ndarray, feet: np.ndarray | None,
+def window_features(inertial: np.ndarray | None, joints: np.ndarray | None, feet: np.ndarray | None,
                     cfg: FeatureConfig) -> np.ndarray:
-    """Feature vectors of windows: inertial (..., n_i, 3) or None at the inertial rate, joints (..., n_s, 24)
-    and feet (..., n_s, 6) or None at the slow rate (a group given as None is left out of the vector); batches of
-    windows go through in one call."""
+    """Feature vectors of windows: inertial (..., n_i, 3) at the inertial rate, joints (..., n_s, C_j) and feet
+    (..., n_s, C_f) at the slow rate (Spot: 24 and 6 channels), each None to leave its group out of the vector;
+    batches of windows go through in one call."""
     groups = ((inertial, cfg.inertial_rate_hz, cfg.inertial_bands), (joints, cfg.slow_rate_hz, cfg.slow_bands),
               (feet, cfg.slow_rate_hz, cfg.slow_bands))
     parts = [channel_features(x, rate, bands, cfg.stats) for x, rate, bands in groups if x is not None]

@@ -11,24 +11,24 @@ from ..datasets.info import groups_text
 from ..errors import WorkbenchError
 from ..ros.reader import Recording, open_recording
 from .config import IngestConfig
-from .features import GROUPS
+from .robot import GROUP_NAMES, SPOT, RobotDescription
 from .streams import has_foot_terrain
 from .topics import Roles, resolve
 
 FEET_PEEK = 20  # feet messages looked at: the group is there if one of them carries terrain estimates
 
 
-def expected_groups(rec: Recording, roles: Roles) -> dict[str, bool]:
+def expected_groups(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -> dict[str, bool]:
     """feature group -> present, as ingesting `rec` would record it (inertial needs an IMU topic, feet a
-    FootStateArray with terrain estimates)."""
+    FootStateArray with terrain estimates or the robot's feet field; neither where the robot has none)."""
     feet = False
     if roles.feet:
         for k, m in enumerate(rec.messages([roles.feet])):
-            feet = has_foot_terrain(m.msg)
+            feet = has_foot_terrain(m.msg, robot)
             if feet or k + 1 >= FEET_PEEK:
                 break
-    present = {"inertial": roles.imu is not None, "joints": True, "feet": feet}
-    return {g: present[g] for g in GROUPS}
+    present = {"inertial": roles.imu is not None, "joints": roles.joints is not None, "feet": feet}
+    return {g: present[g] for g in GROUP_NAMES}
 
 
 def check_same_groups(paths: Sequence[str | Path], config: IngestConfig,
@@ -41,7 +41,7 @@ def check_same_groups(paths: Sequence[str | Path], config: IngestConfig,
     for path in paths:
         try:
             with open_recording(path) as rec:
-                groups = expected_groups(rec, resolve(rec, config.topics))
+                groups = expected_groups(rec, resolve(rec, config.topics, config.robot), config.robot)
         except WorkbenchError:
             continue
         kinds.setdefault(tuple(sorted(groups.items())), []).append(str(path))

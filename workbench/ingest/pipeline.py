@@ -21,6 +21,7 @@ from . import labels as labelling
 from .calibration import calibrate
 from .config import IngestConfig
 from .patches import extract_patches
+from .robot import SPOT
 from .samples import usable_samples
 from .streams import read_streams
 from .topics import resolve
@@ -51,8 +52,8 @@ def ingest_recording(path: str | Path, out: Path, config: IngestConfig, labels: 
     path = Path(path)
     with open_recording(path) as rec:  # a bag holds its files open until closed
         notes: list[str] = []  # the recording's own warnings go first, once both passes have added theirs
-        roles = resolve(rec, config.topics)
-        streams = read_streams(rec, roles)
+        roles = resolve(rec, config.topics, config.robot)
+        streams = read_streams(rec, roles, config.robot)
         notes += streams.notes
         if progress:
             progress("read", 0.4)
@@ -117,6 +118,8 @@ def _size(path: Path) -> int:
 
 def _config_dict(config: IngestConfig) -> dict:
     d = dataclasses.asdict(config)
+    if config.robot == SPOT:  # absent means Spot: Spot's datasets read as they did before robots were described
+        del d["robot"]
     d["workbench_version"] = __version__
     return d
 

@@ -10,7 +10,8 @@ import numpy as np
 
 from .calibration import Calibration
 from .config import IngestConfig
-from .features import GROUPS, feature_names
+from .features import feature_names
+from .robot import GROUP_NAMES
 from .sampling import SamplePlan, plan_samples
 from .streams import Streams
 from .windows import proprio_features
@@ -21,7 +22,9 @@ class UsableSamples:
     plan: SamplePlan  # only the usable poses
     features: np.ndarray  # (N, F) raw proprioceptive features
     feature_names: list[str]
-    groups: dict[str, bool]  # feature group → present (inertial absent without an IMU, feet without terrain state)
+    # feature group → present (inertial absent without an IMU, feet without terrain state, either where the robot
+    # has none)
+    groups: dict[str, bool]
     dropped: dict[str, int]  # poses left out, by reason
 
     def __len__(self) -> int:
@@ -36,7 +39,7 @@ def usable_samples(streams: Streams, calib: Calibration, config: IngestConfig) -
         dropped[k] = dropped.get(k, 0) + v
     keep = np.flatnonzero(usable)
     plan = dataclasses.replace(plan, **{f.name: getattr(plan, f.name)[keep] for f in dataclasses.fields(plan)})
-    groups = {g: g not in streams.absent for g in GROUPS}
-    names = feature_names(config.features, tuple(g for g, on in groups.items() if on))
+    groups = {g: config.robot.has(g) and g not in streams.absent for g in GROUP_NAMES}
+    names = feature_names(config.features, tuple(g for g, on in groups.items() if on), config.robot)
     assert not len(keep) or len(names) == feats.shape[1]
     return UsableSamples(plan, feats[keep], names, groups, dropped)

@@ -11,10 +11,8 @@ from ..errors import WorkbenchError
 from ..geometry import quat_to_matrix, transform, yaw_of
 from ..ros.reader import Recording, stamp_ns
 from ..ros.reader import field as msg_field
-from .features import JOINTS
+from .robot import SPOT, RobotDescription, short_joint
 from .topics import Roles
-
-LEG_JOINTS = tuple(n[: -len("_pos")] for n in JOINTS[:12])  # front_left_hip_x ... rear_right_knee
 
 
 @dataclass
@@ -38,8 +36,10 @@ class CameraInfo:
 @dataclass
 class Streams:
     imu: Series | None  # ang_vel x, y; lin_acc z (None: the log has no IMU)
-    joints: Series  # 12 positions then 12 velocities, canonical order
-    feet: Series | None  # penetration mean per foot (4), contact fraction, slip speed
+    joints: Series | None  # the robot's joint fields in its joint order (Spot: 12 positions, then 12 velocities)
+    # The robot's feet channels (Spot: penetration mean per foot, contact fraction, slip speed; else the feet
+    # field's value per foot and the contact fraction)
+    feet: Series | None
     odom: Series  # x, y, z, yaw (unwrapped)
     camera_t: np.ndarray  # capture time of every camera frame, sorted (ns)
     camera_log_order: np.ndarray  # index into log order of each time-sorted camera frame
@@ -111,28 +111,72 @@ class _Collector:
         return t[order], order, duplicate
 
 
-def _joint_index(names) -> np.ndarray:
-    short = [n.split("/")[-1] for n in names]  # spot_ros2 prefixes joint names with the robot's name
+def _joint_index(names, robot: RobotDescription) -> np.ndarray:
+    short = [short_joint(n) for n in names]  # spot_ros2 prefixes joint names with the robot's name
     try:
-        return np.array([short.index(j) for j in LEG_JOINTS])
+        return np.array([short.index(short_joint(j)) for j in robot.joints])
     except ValueError:
         return np.zeros(0, int)
 
 
-def has_foot_terrain(msg: Any) -> bool:
-    """Whether a FootStateArray carries the four feet's terrain estimates (the feet feature group's source)."""
+def _joint_values(msg: Any, robot: RobotDescription) -> np.ndarray | None:
+    """The robot's joint fields of a JointState in its joint order (velocities NaN where the driver publishes
+    none: differentiated from positions later), or None for a message without every joint."""
+    idx = _joint_index(msg.name, robot)
+    pos = np.asarray(msg.position, float)
+    if idx.size == 0 or len(pos) < len(msg.name):
+        return None
+    out = []
+    for name in robot.joint_fields:
+        v = pos if name == "position" else np.asarray(getattr(msg, name), float)
+        if len(v) == len(pos):
+            out.append(v[idx])
+        elif name == "velocity" and "position" in robot.joint_fields:
+            out.append(np.full(len(idx), np.nan))
+        else:
+            return None
+    return np.concatenate(out)
+
+
+def _field(msg: Any, path: str) -> Any:
+    for part in path.split("."):
+        msg = getattr(msg, part)
+    return msg
+
+
+def has_foot_terrain(msg: Any, robot: RobotDescription = SPOT) -> bool:
+    """Whether a feet message carries what the feet feature group is made of: every foot's terrain estimate
+    (Spot's FootStateArray), or a value per foot in the robot's feet_field."""
+    if not robot.spot_feet:
+        try:
+            return len(np.ravel(_field(msg, robot.feet_field))) == len(robot.feet)
+        except (AttributeError, TypeError):
+            return False
     states = list(msg.states)
-    return len(states) == 4 and all(hasattr(s, "terrain") for s in states)
+    return len(states) == len(robot.feet) and all(hasattr(s, "terrain") for s in states)
 
 
-def read_streams(rec: Recording, roles: Roles) -> Streams:
+def _feet_values(msg: Any, robot: RobotDescription) -> tuple[float, ...]:
+    if not robot.spot_feet:
+        v = np.ravel(np.asarray(_field(msg, robot.feet_field), float))
+        return (*v, float(np.mean(v > robot.contact_threshold)))
+    states = list(msg.states)
+    contact = np.array([int(s.contact) == 1 for s in states])
+    pen = [float(getattr(s.terrain, robot.feet_field)) for s in states]
+    slip = [np.hypot(s.terrain.foot_slip_velocity_rt_frame.x, s.terrain.foot_slip_velocity_rt_frame.y)
+            for s in states]
+    slip_c = float(np.dot(slip, contact) / max(contact.sum(), 1))
+    return (*pen, contact.mean(), slip_c)
+
+
+def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -> Streams:
     imu, feet = _Collector(roles.imu or "imu"), _Collector(roles.feet or "feet")
-    joints, odom = _Collector(roles.joints), _Collector(roles.odometry)
+    joints, odom = _Collector(roles.joints or "joints"), _Collector(roles.odometry)
     camera = _Collector(roles.camera)
     camera_frame, info = None, None
     static: dict[str, tuple[str, np.ndarray]] = {}
     body = odom_frame = None
-    feet_missing = None if roles.feet else "no spot_msgs/FootStateArray topic"
+    feet_missing = None if roles.feet else f"no {robot.feet_type.replace('/msg/', '/')} topic"
     bad_joints = 0
     topics = [t for t in (roles.imu, roles.joints, roles.feet, roles.odometry, roles.camera, roles.camera_info,
                           roles.tf_static, roles.tf) if t]
@@ -142,25 +186,18 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
             w, a = msg.angular_velocity, msg.linear_acceleration
             imu.add(msg.header, m.log_time_ns, (w.x, w.y, a.z))
         elif m.topic == roles.joints:
-            idx = _joint_index(msg.name)
-            pos = np.asarray(msg.position, float)
-            if idx.size == 0 or len(pos) < len(msg.name):
+            values = _joint_values(msg, robot)
+            if values is None:
                 bad_joints += 1
                 continue
-            vel = np.asarray(msg.velocity, float)
-            vel = vel[idx] if len(vel) == len(pos) else np.full(12, np.nan)
-            joints.add(msg.header, m.log_time_ns, np.concatenate([pos[idx], vel]))
+            joints.add(msg.header, m.log_time_ns, values)
         elif m.topic == roles.feet:
-            if not has_foot_terrain(msg):
-                feet_missing = feet_missing or "FootState carries no terrain estimate (e.g. spot_ros2)"
+            if not has_foot_terrain(msg, robot):
+                feet_missing = feet_missing or (
+                    "FootState carries no terrain estimate (e.g. spot_ros2)" if robot.spot_feet else
+                    f"{robot.feet_field} does not hold one value per foot ({len(robot.feet)})")
                 continue
-            states = list(msg.states)
-            contact = np.array([int(s.contact) == 1 for s in states])
-            pen = [float(s.terrain.visual_surface_ground_penetration_mean) for s in states]
-            slip = [np.hypot(s.terrain.foot_slip_velocity_rt_frame.x, s.terrain.foot_slip_velocity_rt_frame.y)
-                    for s in states]
-            slip_c = float(np.dot(slip, contact) / max(contact.sum(), 1))
-            feet.add(getattr(msg, "header", None), m.log_time_ns, (*pen, contact.mean(), slip_c))
+            feet.add(getattr(msg, "header", None), m.log_time_ns, _feet_values(msg, robot))
         elif m.topic == roles.odometry:
             p, q = msg.pose.pose.position, msg.pose.pose.orientation
             body, odom_frame = body or msg.child_frame_id, odom_frame or msg.header.frame_id
@@ -190,12 +227,16 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
                 static.setdefault(tf.child_frame_id, (tf.header.frame_id, transform(rot, [tr.x, tr.y, tr.z])))
     notes: list[str] = []
     if bad_joints:
-        notes.append(f"{roles.joints}: {bad_joints} messages lack the 12 leg joints; skipped")
+        fields = "" if robot.joint_fields == ("position",) else f" with {', '.join(robot.joint_fields)}"
+        notes.append(f"{roles.joints}: {bad_joints} messages lack the {len(robot.joints)} joints of {robot.name}"
+                     f"{fields}; skipped")
     if info is None or info.k[0, 0] <= 0:
         raise WorkbenchError(f"{roles.camera_info} carries no usable intrinsics", rec.path)
-    joints_s, odom_s = joints.series(notes, 24), odom.series(notes, 4)
+    n_joints = len(robot.joints)
+    joints_s = joints.series(notes, n_joints * len(robot.joint_fields)) if roles.joints else None
+    odom_s = odom.series(notes, 4)
     imu_s = imu.series(notes, 3) if roles.imu else None
-    feet_s = feet.series(notes, 6) if len(feet) else None
+    feet_s = feet.series(notes, len(robot.feet_channels())) if len(feet) else None
     for name, s in (("imu", imu_s), ("joints", joints_s), ("odom", odom_s), ("feet", feet_s)):
         if s is not None and len(s.t) < 2:
             raise WorkbenchError(f"{name} topic has {len(s.t)} usable messages; cannot ingest", rec.path)
@@ -205,19 +246,24 @@ def read_streams(rec: Recording, roles: Roles) -> Streams:
         bad = np.flatnonzero(~np.isfinite(imu_s.v).all(1))
         raise WorkbenchError(f"{roles.imu} has NaN or infinite values in {len(bad)} messages "
                              f"(first at {(imu_s.t[bad[0]] - start_ns) / 1e9:.2f} s)", rec.path)
-    for name, v in (("joints", joints_s.v[:, :12]), ("odom", odom_s.v)):
-        if not np.isfinite(v).all():
-            what = "positions or orientations" if name == "odom" else "positions"
-            raise WorkbenchError(f"{name} topic has NaN or infinite {what}", rec.path)
     j = joints_s
-    if np.isnan(j.v[:, 12:]).any():  # drivers that publish no velocities: differentiate positions
-        j.v[:, 12:] = np.gradient(j.v[:, :12], j.t / 1e9, axis=0)
+    cols = {f: slice(k * n_joints, (k + 1) * n_joints) for k, f in enumerate(robot.joint_fields)}
+    measured = [i for f, c in cols.items() if f != "velocity" for i in range(c.start, c.stop)]  # NaN: refused
+    for name, v in (("joints", j.v[:, measured] if j is not None else np.zeros((0, 0))), ("odom", odom_s.v)):
+        if not np.isfinite(v).all():
+            what = "positions or orientations" if name == "odom" else " or ".join(
+                f"{f}s" for f in robot.joint_fields if f != "velocity")
+            raise WorkbenchError(f"{name} topic has NaN or infinite {what}", rec.path)
+    if j is not None and "velocity" in cols and np.isnan(j.v[:, cols["velocity"]]).any():
+        # drivers that publish no velocities: differentiate positions (_joint_values refuses them without)
+        j.v[:, cols["velocity"]] = np.gradient(j.v[:, cols["position"]], j.t / 1e9, axis=0)
     odom_s.v[:, 3] = np.unwrap(odom_s.v[:, 3])
     # Every frame keeps its place and log-order index (the second pass and the review find frames by it);
     # duplicates are dropped by being marked, so that sampling never takes one as a view.
     cam_t, cam_log_index, cam_duplicate = camera.sorted_index(notes)
-    absent = {"inertial": "no sensor_msgs/Imu topic"} if imu_s is None else {}
-    if feet_s is None:
+    absent = {"inertial": "no sensor_msgs/Imu topic"} if imu_s is None and robot.has("inertial") else {}
+    if feet_s is None and robot.has("feet"):
         absent["feet"] = feet_missing or f"{roles.feet}: no usable messages"
     return Streams(imu_s, j, feet_s, odom_s, cam_t, cam_log_index, cam_duplicate, camera_frame or info.frame_id,
-                   info, body or "body", odom_frame or "odom", static, int(start_ns), int(end_ns), absent, notes)
+                   info, robot.body_frame or body or "body", odom_frame or "odom", static, int(start_ns),
+                   int(end_ns), absent, notes)

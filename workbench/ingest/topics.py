@@ -8,6 +8,7 @@ from dataclasses import dataclass, fields
 from ..errors import WorkbenchError
 from ..ros.reader import Recording
 from .config import TopicMap
+from .robot import SPOT, RobotDescription
 
 IMAGE_TYPES = ("sensor_msgs/msg/CompressedImage", "sensor_msgs/msg/Image")
 TYPES = {
@@ -15,27 +16,28 @@ TYPES = {
     "camera_info": ("sensor_msgs/msg/CameraInfo",),
     "imu": ("sensor_msgs/msg/Imu",),
     "joints": ("sensor_msgs/msg/JointState",),
-    "feet": ("spot_msgs/msg/FootStateArray",),
+    "feet": ("spot_msgs/msg/FootStateArray",),  # Spot's; another robot's is its description's feet_type
     "odometry": ("nav_msgs/msg/Odometry",),
     "tf": ("tf2_msgs/msg/TFMessage",),
     "tf_static": ("tf2_msgs/msg/TFMessage",),
 }
-REQUIRED = ("camera", "camera_info", "joints", "odometry")
+REQUIRED = ("camera", "camera_info", "joints", "odometry")  # joints: where the robot has joints
 # Optional proprioception: without it the dataset says the feature group is absent (plain spot_ros2 has no IMU,
 # and its FootState no terrain estimate).
 OPTIONAL_PROPRIO = ("imu", "feet")
 
 # Known names, most specific first: what `workbench simulate` and the paper's robot write, the ROS1 Spot
-# driver, and spot_ros2 (whose topics live under /<spot_name>/).
+# driver, spot_ros2 (whose topics live under /<spot_name>/), unitree_ros2 (/lowstate) and Clearpath's (/imu/data,
+# /odometry/filtered).
 DEFAULTS = {
     "camera": [r"/camera/rgb/image_raw/compressed", r"/spot/camera/frontleft/image",
                r"/[^/]+/camera/frontleft/compressed", r"/[^/]+/camera/frontleft/image"],
     "camera_info": [r"/camera/rgb/camera_info", r"/spot/camera/frontleft/camera_info",
                     r"/[^/]+/camera/frontleft/camera_info"],
-    "imu": [r"/vectornav/IMU", r"/[^/]+/imu_sensor_broadcaster/imu", r"/imu"],
+    "imu": [r"/vectornav/IMU", r"/[^/]+/imu_sensor_broadcaster/imu", r"/imu", r"/imu/data", r"/utlidar/imu"],
     "joints": [r"/joint_states", r"/[^/]+/joint_states"],
-    "feet": [r"/spot/status/feet", r"/[^/]+/status/feet"],
-    "odometry": [r"/odom", r"/spot/odometry", r"/[^/]+/odometry"],
+    "feet": [r"/spot/status/feet", r"/[^/]+/status/feet", r"/lowstate"],
+    "odometry": [r"/odom", r"/spot/odometry", r"/[^/]+/odometry", r"/odometry/filtered"],
     "tf": [r"/tf"],
     "tf_static": [r"/tf_static"],
 }
@@ -45,7 +47,7 @@ DEFAULTS = {
 class Roles:
     camera: str
     camera_info: str
-    joints: str
+    joints: str | None  # None: the robot has no joints group
     odometry: str
     imu: str | None
     feet: str | None
@@ -54,15 +56,23 @@ class Roles:
     camera_type: str  # sensor_msgs/msg/CompressedImage or sensor_msgs/msg/Image
 
 
-def resolve(rec: Recording, overrides: TopicMap) -> Roles:
+def resolve(rec: Recording, overrides: TopicMap, robot: RobotDescription = SPOT) -> Roles:
+    """The topic of each role in `rec`; the roles of groups `robot` lacks are None, its feet of its feet_type."""
+    types_of = dict(TYPES, feet=(robot.feet_type,))
+    unused = {role for role, group in (("imu", "inertial"), ("joints", "joints"), ("feet", "feet"))
+              if not robot.has(group)}
+    required = tuple(role for role in REQUIRED if role not in unused)
     present = {t.name: t.msgtype for t in rec.topics if t.count > 0}
     listing = ", ".join(f"{n} ({t.split('/')[-1]})" for n, t in sorted(present.items())) or "none"
     if rec.warnings:  # e.g. a truncated file: what was lost explains what is missing
         listing += f" ({'; '.join(rec.warnings)})"
     chosen: dict[str, str | None] = {}
     for f in fields(TopicMap):
-        role, types = f.name, TYPES[f.name]
+        role, types = f.name, types_of[f.name]
         name = getattr(overrides, role)
+        if role in unused:
+            chosen[role] = None
+            continue
         if name:
             if name not in present:
                 raise WorkbenchError(f"topics.{role} is {name}, but the log has no such topic; "
@@ -73,17 +83,17 @@ def resolve(rec: Recording, overrides: TopicMap) -> Roles:
             chosen[role] = name
             continue
         chosen[role] = _find(role, types, present, chosen, rec, listing)
-    missing = [role for role in REQUIRED if chosen[role] is None]
+    missing = [role for role in required if chosen[role] is None]
     if missing:  # every one at once: a user fixes them in one go, not one run at a time
-        what = "; ".join(f"{role} ({' or '.join(TYPES[role])})" for role in missing)
-        absent = [f"{role} ({TYPES[role][0]})" for role in OPTIONAL_PROPRIO if chosen[role] is None]
+        what = "; ".join(f"{role} ({' or '.join(types_of[role])})" for role in missing)
+        absent = [f"{role} ({types_of[role][0]})" for role in OPTIONAL_PROPRIO
+                  if chosen[role] is None and role not in unused]
         nor = f" (nor the optional {', '.join(absent)})" if absent else ""
         raise WorkbenchError(f"no {what} topic{'s' if len(missing) > 1 else ''}{nor}; topics present: {listing}",
                              rec.path)
-    found = {role: str(chosen[role]) for role in REQUIRED}
-    cam = found["camera"]
-    return Roles(cam, found["camera_info"], found["joints"], found["odometry"], chosen["imu"], chosen["feet"],
-                 chosen["tf"], chosen["tf_static"], present[cam])
+    cam = str(chosen["camera"])
+    return Roles(cam, str(chosen["camera_info"]), chosen["joints"], str(chosen["odometry"]), chosen["imu"],
+                 chosen["feet"], chosen["tf"], chosen["tf_static"], present[cam])
 
 
 def _find(role, types, present, chosen, rec, listing) -> str | None:

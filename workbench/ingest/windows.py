@@ -46,14 +46,14 @@ def proprio_features(streams: Streams, t: np.ndarray, cfg: FeatureConfig, gaps: 
             dropped[f"gap in {name}"] = int(bad.sum())
             ok &= ~bad
     imu = _band_limited(streams.imu, cfg.inertial_rate_hz) if streams.imu is not None else None
-    joint_s = _band_limited(streams.joints, cfg.slow_rate_hz)
+    joint_s = _band_limited(streams.joints, cfg.slow_rate_hz) if streams.joints is not None else None
     feet_s = _band_limited(streams.feet, cfg.slow_rate_hz) if streams.feet is not None else None
     n_features = None
     out = []
     for b in range(0, len(t), BATCH):
         tb = t[b : b + BATCH]
         inertial = _resample(imu, tb, w, cfg.inertial_rate_hz) if imu is not None else None
-        joints = _resample(joint_s, tb, w, cfg.slow_rate_hz)
+        joints = _resample(joint_s, tb, w, cfg.slow_rate_hz) if joint_s is not None else None
         feet = _resample(feet_s, tb, w, cfg.slow_rate_hz) if feet_s is not None else None
         f = window_features(inertial, joints, feet, cfg)
         n_features = f.shape[1]

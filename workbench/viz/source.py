@@ -47,8 +47,8 @@ def open_source(path: str | Path, config: IngestConfig) -> Source:
     """The recording at `path`, open (the caller closes `Source.rec`), with its streams read and calibrated."""
     rec = open_recording(path)
     try:
-        roles = resolve(rec, config.topics)
-        streams = read_streams(rec, roles)
+        roles = resolve(rec, config.topics, config.robot)
+        streams = read_streams(rec, roles, config.robot)
         calib, notes = calibrate(streams, config.camera_fallback, config.ground_z)
     except BaseException:
         rec.close()
