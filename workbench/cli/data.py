@@ -14,12 +14,13 @@ from ..errors import WorkbenchError
 from ..executors import EXECUTORS
 from ..files import check_out
 from ..ingest.robot import PRESETS as ROBOTS
-from ..ros.topics import PROFILES
+from ..ros.topics import DEFAULT_PROFILE, PROFILES
 from .common import command, output_flags, progress_bar
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
-    s = command(sub, cmd_simulate, help="write a Spot-like recording of a walk over a simulated terrain world")
+    s = command(sub, cmd_simulate,
+                help="write a robot's recording (Spot, Go2, Jackal) of a walk over a simulated terrain world")
     s.add_argument("scenario", nargs="?", help="scenario name (see --list)")
     s.add_argument("--out", help="output recording path (.mcap or .bag)")
     s.add_argument("--list", action="store_true", help="list the scenarios and exit")
@@ -27,8 +28,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                    help="mcap: ROS2 CDR (default); mcap-ros1: ROS1 profile; bag: ROS1 bag (default for .bag)")
     s.add_argument("--profile", choices=tuple(PROFILES),
                    help="what is recorded and how it is named: paper (ROS1 Spot driver, VectorNav IMU, JPEG camera; "
-                        "default) or spot_ros2 (/spot/ topics, raw mono8 camera, feet without terrain, no IMU; "
-                        "mcap only)")
+                        "default), spot_ros2 (/spot/ topics, raw mono8 camera, feet without terrain, no IMU; mcap "
+                        "only), go2 (Unitree Go2: its joint names, foot forces in /lowstate, its camera; mcap only) "
+                        "or jackal (Clearpath Jackal: four wheels, /imu/data, no feet); the robot's camera and body "
+                        "come with it")
     s.add_argument("--duration", type=float, help="seconds to record (default: the scenario's)")
     s.add_argument("--seed", type=int, help="random seed (default 0)")
     s.add_argument("--lighting", choices=("day", "overcast", "night"), help="default: day")
@@ -120,11 +123,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return dataclasses.replace(c, **overrides)
 
     if args.config:
-        from ..config import load_config
+        from ..config import load_config, load_toml
 
-        config = load_config(SimConfig, args.config, SimConfig(args.scenario), adjust=with_flags)
+        # The profile (the flag's, else the file's) picks the robot's camera and body the file's tables change.
+        profile = args.profile or load_toml(args.config).get("profile", DEFAULT_PROFILE)
+        base = SimConfig.for_profile(args.scenario, profile if profile in PROFILES else DEFAULT_PROFILE)
+        config = load_config(SimConfig, args.config, base, adjust=with_flags)
     else:
-        config = with_flags(SimConfig(args.scenario))
+        config = with_flags(SimConfig.for_profile(args.scenario, args.profile or DEFAULT_PROFILE))
     sim = plan(config)
     bar = progress_bar(args.quiet, sim.duration, "sim s", f"simulate {config.scenario}")
 

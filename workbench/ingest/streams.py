@@ -11,7 +11,7 @@ from ..errors import WorkbenchError
 from ..geometry import quat_to_matrix, transform, yaw_of
 from ..ros.reader import Recording, stamp_ns
 from ..ros.reader import field as msg_field
-from .robot import SPOT, RobotDescription, short_joint
+from .robot import PRESETS, SPOT, RobotDescription, short_joint
 from .topics import Roles
 
 
@@ -177,7 +177,7 @@ def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -
     static: dict[str, tuple[str, np.ndarray]] = {}
     body = odom_frame = None
     feet_missing = None if roles.feet else f"no {robot.feet_type.replace('/msg/', '/')} topic"
-    bad_joints = 0
+    bad_joints, seen_joints = 0, []
     topics = [t for t in (roles.imu, roles.joints, roles.feet, roles.odometry, roles.camera, roles.camera_info,
                           roles.tf_static, roles.tf) if t]
     for m in rec.messages(topics):
@@ -189,6 +189,7 @@ def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -
             values = _joint_values(msg, robot)
             if values is None:
                 bad_joints += 1
+                seen_joints = seen_joints or [short_joint(n) for n in msg.name]
                 continue
             joints.add(msg.header, m.log_time_ns, values)
         elif m.topic == roles.feet:
@@ -233,6 +234,12 @@ def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -
     if info is None or info.k[0, 0] <= 0:
         raise WorkbenchError(f"{roles.camera_info} carries no usable intrinsics", rec.path)
     n_joints = len(robot.joints)
+    if roles.joints and bad_joints and not len(joints):  # another robot's joints: say whose are wanted
+        shown = ", ".join(seen_joints[:6]) + (", ..." if len(seen_joints) > 6 else "")
+        raise WorkbenchError(f"{roles.joints} has none of the {n_joints} joints of {robot.name} "
+                             f"({', '.join(robot.joints[:3])}, ...) with {', '.join(robot.joint_fields)}; it names "
+                             f"{shown or 'no joints'}: describe the robot with --robot (a preset: "
+                             f"{', '.join(PRESETS)}) or a [robot] table", rec.path)
     joints_s = joints.series(notes, n_joints * len(robot.joint_fields)) if roles.joints else None
     odom_s = odom.series(notes, 4)
     imu_s = imu.series(notes, 3) if roles.imu else None

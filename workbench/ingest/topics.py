@@ -31,13 +31,14 @@ OPTIONAL_PROPRIO = ("imu", "feet")
 # /odometry/filtered).
 DEFAULTS = {
     "camera": [r"/camera/rgb/image_raw/compressed", r"/spot/camera/frontleft/image",
-               r"/[^/]+/camera/frontleft/compressed", r"/[^/]+/camera/frontleft/image"],
+               r"/[^/]+/camera/frontleft/compressed", r"/[^/]+/camera/frontleft/image", r"/camera/image_raw/compressed",
+               r"/front_camera/image_raw/compressed"],
     "camera_info": [r"/camera/rgb/camera_info", r"/spot/camera/frontleft/camera_info",
-                    r"/[^/]+/camera/frontleft/camera_info"],
+                    r"/[^/]+/camera/frontleft/camera_info", r"/camera/camera_info", r"/front_camera/camera_info"],
     "imu": [r"/vectornav/IMU", r"/[^/]+/imu_sensor_broadcaster/imu", r"/imu", r"/imu/data", r"/utlidar/imu"],
     "joints": [r"/joint_states", r"/[^/]+/joint_states"],
     "feet": [r"/spot/status/feet", r"/[^/]+/status/feet", r"/lowstate"],
-    "odometry": [r"/odom", r"/spot/odometry", r"/[^/]+/odometry", r"/odometry/filtered"],
+    "odometry": [r"/odom", r"/spot/odometry", r"/[^/]+/odometry", r"/odometry/filtered", r"/utlidar/robot_odom"],
     "tf": [r"/tf"],
     "tf_static": [r"/tf_static"],
 }

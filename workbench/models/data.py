@@ -121,17 +121,25 @@ def ingest_config_of(model: PaternModel) -> IngestConfig:
 
 
 def check_features(model: PaternModel, names: Sequence[str], where: object) -> None:
-    """Refuse features (of data, or of another model) other than the ones `model` was trained on, naming the
-    feature groups one side lacks (data from a log without an IMU has no inertial group)."""
+    """Refuse features (of data, or of another model) other than the ones `model` was trained on, in one line
+    naming both: the feature groups one side lacks (data from a log without an IMU has no inertial group), else
+    the first column that differs (another robot's joints), and the model's folder."""
     if list(names) != model.feature_names:
         ours, theirs = _groups(model.feature_names), _groups(names)
         lacks = [g for g in ours if g not in theirs]
         extra = [g for g in theirs if g not in ours]
         why = ([f"the data lacks the {_listed(lacks)} the model was trained with"] if lacks else []) + (
             [f"the model was trained without the {_listed(extra)}"] if extra else [])
+        if not why:
+            i = next((k for k, (a, b) in enumerate(zip(model.feature_names, names)) if a != b),
+                     min(len(names), model.n_features))
+            mine = model.feature_names[i] if i < model.n_features else "nothing"
+            yours = names[i] if i < len(names) else "nothing"
+            why = [f"column {i} is {mine} in the model, {yours} in the data (another robot, or other feature "
+                   "settings: ingest with the model's)"]
+        named = f"; the model: {model.path}" if model.path is not None else ""
         raise WorkbenchError("the model and the data have different feature schemas "
-                             f"({model.n_features} vs {len(names)} features{': ' if why else ''}{'; '.join(why)})",
-                             where)
+                             f"({model.n_features} vs {len(names)} features: {'; '.join(why)}){named}", where)
 
 
 def _groups(names: Sequence[str]) -> list[str]:

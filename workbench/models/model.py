@@ -44,6 +44,7 @@ class PaternModel:
         self.mean = np.asarray(np.zeros(n_features) if mean is None else mean, np.float32)
         self.std = np.asarray(np.ones(n_features) if std is None else std, np.float32)
         self.file_version = VERSION  # the format version it was read from (saving writes the current one)
+        self.path: Path | None = None  # the folder it was loaded from (named in messages), None: made here
         self.eval()
 
     # -- the networks as one module set
@@ -185,7 +186,7 @@ def load(path: str | Path) -> PaternModel:
         raise WorkbenchError(f"{META_FILE}: feature_names and normalization must have n_features = {n_features} "
                              "entries", path)
     model = PaternModel(arch, n_features, meta, mean=mean, std=std)
-    model.file_version = version
+    model.file_version, model.path = version, path
     try:
         tensors = load_file(str(path / WEIGHTS_FILE))
         for name, module in model.modules().items():

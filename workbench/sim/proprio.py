@@ -42,7 +42,7 @@ class ProprioSignals:
     pen_std: np.ndarray  # (N, 4) m
 
 
-def _param_tracks(labels: np.ndarray, table: list[TerrainPhysics], rate: float) -> dict[str, np.ndarray]:
+def param_tracks(labels: np.ndarray, table: list[TerrainPhysics], rate: float) -> dict[str, np.ndarray]:
     """Per-sample parameter arrays, eased over 0.25 s where the terrain under the robot changes."""
     k = max(1, int(0.25 * rate))
     box = np.ones(k) / k
@@ -55,34 +55,41 @@ def _param_tracks(labels: np.ndarray, table: list[TerrainPhysics], rate: float) 
     return out
 
 
-def _weights(labels: np.ndarray, n_labels: int, rate: float) -> np.ndarray:
+def terrain_weights(labels: np.ndarray, n_labels: int, rate: float) -> np.ndarray:
     k = max(1, int(0.25 * rate))
     onehot = np.eye(n_labels)[labels]
     return signal.convolve(np.pad(onehot, ((k // 2, k - 1 - k // 2), (0, 0)), mode="edge"),
                            np.ones((k, 1)) / k, mode="valid")
 
 
-def simulate_proprio(traj: Trajectory, labels: np.ndarray, table: list[TerrainPhysics], rate: float,
-                     rng: np.random.Generator) -> ProprioSignals:
-    """Signals for a walk along `traj` whose body stands on terrain `table[labels[i]]` at sample i."""
-    n, dt = len(traj.t), 1.0 / rate
-    p = _param_tracks(labels, table, rate)
-    w = _weights(labels, len(table), rate)
-    v, phase, t = traj.speed, traj.gait_phase, traj.t
-    standing = np.zeros(n, bool) if traj.standing is None else traj.standing
-    # A standing robot excites no surface vibration (it walks over nothing); walking, it grows with speed.
-    speed_gain = np.where(standing, 0.0, 0.25 + v)
-
-    # Surface vibration: each terrain's own spectrum, damped by its compliance, blended by presence.
-    vib = np.zeros((n, 5))
+def surface_vibration(w: np.ndarray, table: list[TerrainPhysics], rate: float, rng: np.random.Generator,
+                      channels: int = 5) -> np.ndarray:
+    """(N, channels) surface vibration per unit speed gain: each terrain's own spectrum, damped by its compliance,
+    blended by its presence `w` (N, terrains)."""
+    n = len(w)
+    vib = np.zeros((n, channels))
     for i, tp in enumerate(table):
         if w[:, i].max() == 0:
             continue
         lo, hi = tp.rough_band_hz
         sos = signal.butter(2, min(tp.damping_hz / (rate / 2), 0.99), output="sos")
-        raw = np.stack([band_noise(n, rate, lo, hi, rng) for _ in range(5)], 1)
+        raw = np.stack([band_noise(n, rate, lo, hi, rng) for _ in range(channels)], 1)
         vib += w[:, i : i + 1] * tp.roughness * signal.sosfilt(sos, raw, axis=0)
-    vib *= speed_gain[:, None]
+    return vib
+
+
+def simulate_proprio(traj: Trajectory, labels: np.ndarray, table: list[TerrainPhysics], rate: float,
+                     rng: np.random.Generator) -> ProprioSignals:
+    """Signals for a walk along `traj` whose body stands on terrain `table[labels[i]]` at sample i."""
+    n, dt = len(traj.t), 1.0 / rate
+    p = param_tracks(labels, table, rate)
+    w = terrain_weights(labels, len(table), rate)
+    v, phase, t = traj.speed, traj.gait_phase, traj.t
+    standing = np.zeros(n, bool) if traj.standing is None else traj.standing
+    # A standing robot excites no surface vibration (it walks over nothing); walking, it grows with speed.
+    speed_gain = np.where(standing, 0.0, 0.25 + v)
+
+    vib = surface_vibration(w, table, rate, rng) * speed_gain[:, None]
 
     # Footfalls every half stride; some land on irregular footholds and ring the body.
     step = np.floor(phase / np.pi).astype(int)
@@ -111,7 +118,7 @@ def simulate_proprio(traj: Trajectory, labels: np.ndarray, table: list[TerrainPh
 
     roll = signal.lfilter([dt], [1, -0.98], ang_vel[:, 0])  # leaky integration: the body levels itself
     pitch = signal.lfilter([dt], [1, -0.98], ang_vel[:, 1])
-    orientation = _quat_rpy(roll, pitch, traj.yaw)
+    orientation = quat_rpy(roll, pitch, traj.yaw)
 
     # Per-step draws: how each foot lands on this step.
     sink_draw = rng.standard_normal((n_steps, 4))
@@ -164,7 +171,7 @@ def simulate_proprio(traj: Trajectory, labels: np.ndarray, table: list[TerrainPh
                           ground_mu, slip_dist, slip_vel, normal, pen_mean, pen_std)
 
 
-def _quat_rpy(roll, pitch, yaw) -> np.ndarray:
+def quat_rpy(roll, pitch, yaw) -> np.ndarray:
     cr, sr = np.cos(roll / 2), np.sin(roll / 2)
     cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
     cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)

@@ -15,16 +15,20 @@ import numpy as np
 from .. import __version__
 from ..errors import WorkbenchError
 from ..geometry import matrix_to_quat, planar_pose
+from ..ingest.robot import preset as robot_preset
 from ..ros.build import stamp
 from ..ros.topics import DEFAULT_PROFILE, PROFILES, TopicNames, topic_names
 from ..ros.writer import Attachment, RecordingWriter
 from ..signal import anti_alias
 from . import robot
 from .camera import CameraRig, Renderer, lighting
-from .proprio import JOINT_NAMES, ProprioSignals, simulate_proprio
+from .feet import SIGNALS as FEET_SIGNALS
+from .feet import foot_force, spot_feet, unitree_lowstate
+from .proprio import ProprioSignals, simulate_proprio
 from .scenarios import Scenario
 from .scenarios import scenario as get_scenario
 from .terrains import physics, varied
+from .wheels import WheelSignals, simulate_wheels
 from .world import World, build_world
 
 START_NS = 1_700_000_000 * 10**9  # recordings start at a fixed epoch so that bytes are reproducible
@@ -43,6 +47,15 @@ class Rates:
 LATENCY = {"camera": 0.035, "imu": 0.002, "joints": 0.006, "feet": 0.008, "odom": 0.005}
 
 
+# Each profile's camera and body where they are not Spot's (the dataclasses' defaults): Go2's head camera sits low
+# on a low body and steps quicker; a Jackal carries its camera on a mast over a body that does not bob.
+BODIES = {
+    "go2": (CameraRig(mount_x=0.30, mount_height=0.45, pitch_deg=20.0),
+            robot.RobotConfig(body_height=0.30, stride_hz_base=2.2, stride_hz_per_mps=0.5)),
+    "jackal": (CameraRig(mount_x=0.18, mount_height=0.55, pitch_deg=18.0), robot.RobotConfig(body_height=0.18)),
+}
+
+
 @dataclass(frozen=True)
 class SimConfig:
     scenario: str  # a name from `workbench simulate --list`
@@ -53,7 +66,8 @@ class SimConfig:
     format: str = "mcap"  # mcap (ROS2 CDR) | mcap-ros1 | bag (ROS1)
     # What is recorded, named and typed as which drivers publish it (workbench.ros.topics.PROFILES): paper (the ROS1
     # Spot driver, a VectorNav IMU, a JPEG front camera) | spot_ros2 (ROS2 only: /spot/ topics, spot/ frames, a raw
-    # mono8 front-left camera, feet without terrain, no IMU).
+    # mono8 front-left camera, feet without terrain, no IMU) | go2 (ROS2 only: Unitree names, foot forces in
+    # /lowstate) | jackal (four wheels, no feet). SimConfig.for_profile also gives the robot's camera and body.
     profile: str = DEFAULT_PROFILE
     world_res: float = 0.01  # ground cell size of labels and texture, m (≤ 2 cm)
     rig: CameraRig = field(default_factory=CameraRig)
@@ -74,6 +88,12 @@ class SimConfig:
         if (2 if self.format == "mcap" else 1) not in PROFILES[self.profile].ros_versions:
             raise WorkbenchError(f"profile {self.profile} is ROS2 only: format must be mcap, not {self.format}")
         self.rig.validate()
+
+    @classmethod
+    def for_profile(cls, scenario: str, profile: str = DEFAULT_PROFILE, **settings) -> SimConfig:
+        """The configuration of `scenario` recorded in `profile`, with that robot's camera and body (BODIES)."""
+        rig, body = BODIES.get(profile, (CameraRig(), robot.RobotConfig()))
+        return cls(scenario, profile=profile, **{"rig": rig, "robot": body, **settings})
 
     def recorded_topics(self) -> TopicNames:
         """The names this configuration records under: the profile's, with the non-empty `topics` in their place."""
@@ -118,12 +138,14 @@ def _rngs(seed: int) -> list[np.random.Generator]:
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(5)]
 
 
-def proprioception(sim: Simulation) -> ProprioSignals:
-    """The robot's proprioceptive signals on the simulation clock, as `simulate` records them."""
+def proprioception(sim: Simulation) -> ProprioSignals | WheelSignals:
+    """The robot's proprioceptive signals on the simulation clock, as `simulate` records them: a legged robot's or
+    a wheeled one's, as its profile says."""
     rng = _rngs(sim.config.seed)[2]
     table = [varied(physics(name), rng) for name in sim.world.terrains]
     labels = sim.world.label_at(sim.trajectory.x, sim.trajectory.y)
-    return simulate_proprio(sim.trajectory, labels, table, sim.config.robot.master_rate_hz, rng)
+    model = simulate_wheels if PROFILES[sim.config.profile].locomotion == "wheels" else simulate_proprio
+    return model(sim.trajectory, labels, table, sim.config.robot.master_rate_hz, rng)
 
 
 def _sample_times(rate: float, duration: float, rng: np.random.Generator) -> np.ndarray:
@@ -170,12 +192,15 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
     speed_cam = interp("camera", traj.speed[:, None])[:, 0]
     imu = (interp("imu", sig.ang_vel), interp("imu", sig.lin_acc), interp("imu", sig.orientation))
     joints = (interp("joints", sig.joint_pos), interp("joints", sig.joint_vel), interp("joints", sig.joint_effort))
-    feet = {name: (nearest if name == "contact" else interp)("feet", getattr(sig, name))
-            for name in ("contact", "foot_pos", "ground_mu", "slip_dist", "slip_vel", "contact_normal", "pen_mean",
-                         "pen_std")}
+    signals = {"foot_force": foot_force(sig)} if profile.feet == "unitree" else {}
+    feet = {name: (nearest if name == "contact" else interp)("feet", signals.get(name, getattr(sig, name, None)))
+            for name in FEET_SIGNALS.get(profile.feet, ())}
+    if profile.feet == "unitree":  # LowState carries the IMU and the motors too, at the feet's clock
+        lowstate_imu = tuple(interp("feet", x) for x in (sig.ang_vel, sig.lin_acc, sig.orientation))
+        lowstate_joints = tuple(interp("feet", x) for x in (sig.joint_pos, sig.joint_vel, sig.joint_effort))
     odom_twist = (interp("odom", traj.speed[:, None])[:, 0], interp("odom", traj.yaw_rate[:, None])[:, 0])
     cam = renderer.camera
-    joint_names = [profile.joint_prefix + n for n in JOINT_NAMES]
+    joint_names = [profile.joint_prefix + n for n in robot_preset(profile.robot).joints]
 
     out = Path(out)
     with RecordingWriter(out, config.format, spot_msgs=profile.spot_msgs) as writer:
@@ -222,18 +247,13 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
                 writer.write(topics.joints, "sensor_msgs/msg/JointState", log_ns, {
                     "header": {"stamp": stamp(t_ns), "frame_id": f.body}, "name": joint_names,
                     "position": joints[0][i], "velocity": joints[1][i], "effort": joints[2][i]})
-            elif kind == "feet":  # spot_ros2's FootState has no terrain field: the message builder drops it
-                writer.write(topics.feet, "spot_msgs/msg/FootStateArray", log_ns, {"states": [
-                    {"foot_position_rt_body": dict(zip("xyz", feet["foot_pos"][i].reshape(4, 3)[k])),
-                     "contact": int(feet["contact"][i][k]),
-                     "terrain": {"ground_mu_est": feet["ground_mu"][i][k], "frame_name": f.odom,
-                                 "foot_slip_distance_rt_frame": dict(zip("xyz", feet["slip_dist"][i].reshape(4, 3)[k])),
-                                 "foot_slip_velocity_rt_frame": dict(zip("xyz", feet["slip_vel"][i].reshape(4, 3)[k])),
-                                 "ground_contact_normal_rt_frame":
-                                     dict(zip("xyz", feet["contact_normal"][i].reshape(4, 3)[k])),
-                                 "visual_surface_ground_penetration_mean": feet["pen_mean"][i][k],
-                                 "visual_surface_ground_penetration_std": feet["pen_std"][i][k]}}
-                    for k in range(4)]})
+            elif kind == "feet":
+                if profile.feet == "spot":
+                    writer.write(topics.feet, "spot_msgs/msg/FootStateArray", log_ns, spot_feet(feet, i, f.odom))
+                elif profile.feet == "unitree":
+                    writer.write(topics.feet, "unitree_go/msg/LowState", log_ns, unitree_lowstate(
+                        feet["foot_force"][i], tuple(s[i] for s in lowstate_imu),
+                        tuple(s[i] for s in lowstate_joints), times["feet"][i]))
             else:
                 x, y, yaw = (p[i] for p in pose["odom"])
                 t_body = planar_pose(x, y, yaw, config.robot.body_height)
