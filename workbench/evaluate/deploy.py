@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..models.model import PaternModel
+from ..ros.topics import DEFAULT_PROFILE
 from ..sim import robot
 from ..sim.simulate import SimConfig, Simulation, plan, simulate
 from ..sim.world import World
@@ -52,16 +53,17 @@ def record(world: EvalWorld, trial: Trial, seed: int, loop: LoopConfig, out: Pat
 
 
 def off_route_walk(terrain: str, lighting: str, seed: int, out: Path, *, seconds: float | None = None,
-                   metres: float | None = None, standstill_s: float = 0.0) -> dict:
+                   metres: float | None = None, standstill_s: float = 0.0, profile: str = DEFAULT_PROFILE) -> dict:
     """An unlabelled walk on `terrain` (in its own scenario: never an evaluation world's scored route), of
     `seconds` or `metres` of walking after `standstill_s` of standing, recorded to `out` (atomically); with what
-    it walked on each terrain."""
+    it walked on each terrain; `profile`'s robot walks it."""
     if (seconds is None) == (metres is None):
         raise ValueError("give the walk's length as exactly one of seconds or metres")
-    cfg = robot.RobotConfig()
+    cfg = SimConfig.for_profile(terrain, profile, seed=seed, lighting=lighting)
+    slowest = cfg.robot.speed_min
     # Long enough at the slowest walking speed, with the speed profile's 1 s start from rest.
-    need = seconds if seconds is not None else 1.5 + (metres or 0.0) / (0.3 * cfg.speed_min + 0.7 * cfg.speed_min)
-    planned = plan(SimConfig(terrain, duration=float(need) + 2.0, seed=seed, lighting=lighting))
+    need = seconds if seconds is not None else 1.5 + (metres or 0.0) / (0.3 * slowest + 0.7 * slowest)
+    planned = plan(replace(cfg, duration=float(need) + 2.0))
     traj = robot.stand_first(robot.until(planned.trajectory, seconds=seconds, metres=metres), standstill_s,
                              planned.config.robot)
     config = replace(planned.config, duration=float(traj.t[-1]))

@@ -95,8 +95,8 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         require_onnx()  # before any work
     t0 = time.perf_counter()
     suite = Suite(work, model_path, known, truth, cfg.suite, cfg.loop, log)  # checks the inputs before any work
-    worlds = {e: build(e, cfg.world_seed, truth, cfg.route_fraction, cfg.reference) for e in envs}
-    others = {e: build(e, cfg.adapt_world_seed, truth, cfg.route_fraction, cfg.reference)
+    worlds = {e: build(e, cfg.world_seed, truth, cfg.route_fraction, cfg.reference, suite.profile) for e in envs}
+    others = {e: build(e, cfg.adapt_world_seed, truth, cfg.route_fraction, cfg.reference, suite.profile)
               for e in envs if cfg.adapt_world_seed is not None and e != "1"}
     if recorder is not None:
         for w in worlds.values():

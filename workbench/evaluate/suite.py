@@ -34,7 +34,7 @@ from ..sim.simulate import SimConfig, simulate
 from .closed_loop import LoopConfig
 from .deploy import deploy, off_route_walk
 from .names import ABLATIONS, DEGENERATE_SPREAD, ROUNDS, SUPPLEMENT, round_row
-from .worlds import ENV_SCENARIOS, EvalWorld
+from .worlds import ENV_SCENARIOS, EvalWorld, robot_profile
 
 
 def world_terrains() -> set[str]:
@@ -87,6 +87,8 @@ class Suite:
         if self.work.exists() and not self.work.is_dir():
             raise WorkbenchError("the work folder must be a folder (or absent), not a file", self.work)
         self.base = load(model_path)
+        # The robot the model's data came from drives and records in the worlds (its camera, body, sensors).
+        self.profile = robot_profile(ingest_config_of(self.base).robot.name)
         self.known_terrains = self._check_known()
         self._models: dict[str, PaternModel | None] = {}
         # (labels, patches, views) the cost spread is measured on, loaded on first use
@@ -260,7 +262,8 @@ class Suite:
     def _labeled_walk(self, folder: Path, terrain: str, light: str, duration: float, seed: int) -> Path:
         rec = folder / f"{terrain}-{light}-{seed}.mcap"
         self.once(rec, {"walk": terrain, "lighting": light, "s": duration, "seed": seed},
-                  lambda: simulate(SimConfig(terrain, duration=duration, seed=seed, lighting=light), rec))
+                  lambda: simulate(SimConfig.for_profile(terrain, self.profile, duration=duration, seed=seed,
+                                                         lighting=light), rec))
         ds = folder / f"{terrain}-{light}-{seed}"
         self.once(ds, {"walk": terrain, "rec": sha256(rec)},
                   lambda: ingest([rec], ds, ingest_config_of(self.base), Labels(terrain=terrain), force=True))
@@ -285,7 +288,7 @@ class Suite:
 
     def _walk_off_route(self, terrain: str, lighting: str, seed: int, rec: Path, meta: Path) -> None:
         walk = off_route_walk(terrain, lighting, seed, rec, seconds=self.cfg.supplement_s,
-                              standstill_s=self.cfg.standstill_s)
+                              standstill_s=self.cfg.standstill_s, profile=self.profile)
         write_text(meta, json.dumps(walk, indent=1) + "\n")
 
     def _deployments(self, world: EvalWorld, driver: str = "patern-") -> list[dict]:

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import WorkbenchError
 from ..models.preferences import Preferences
+from ..ros.topics import DEFAULT_PROFILE, PROFILES
 from ..sim.camera import lighting
 from ..sim.simulate import SimConfig, Simulation, plan
 from ..sim.world import World
@@ -21,6 +22,18 @@ ENV_SCENARIOS = {"1": ("env1", "day"), "2-D": ("env2", "day"), "2-N": ("env2", "
 # The operator's ranking over every simulated terrain (the ground truth the reference, the metrics and the
 # fully supervised baseline use): pebble pavement is as good as concrete, bushes as bad as marble rocks.
 OPERATOR_TRUTH = Preferences((("concrete", "pebble_pavement"), ("grass",), ("marble_rocks", "bush"), ("mud",)))
+
+
+def robot_profile(robot: str) -> str:
+    """The simulator profile that records the robot `robot` (a preset's name): the default for Spot."""
+    if PROFILES[DEFAULT_PROFILE].robot == robot:
+        return DEFAULT_PROFILE
+    found = [name for name, p in PROFILES.items() if p.robot == robot]
+    if not found:
+        have = sorted({p.robot for p in PROFILES.values()})
+        raise WorkbenchError(f"the simulated worlds have no {robot} robot to drive the model; they have "
+                             f"{', '.join(have)}")
+    return found[0]
 
 
 def env_key(env: str, lighting: str | None = None) -> str:
@@ -61,13 +74,14 @@ class EvalWorld:
 
 
 def build(key: str, world_seed: int = 0, truth: Preferences = OPERATOR_TRUTH, route_fraction: float = 1.0,
-          reference: ReferenceConfig = ReferenceConfig()) -> EvalWorld:
+          reference: ReferenceConfig = ReferenceConfig(), profile: str = DEFAULT_PROFILE) -> EvalWorld:
     """The world of one environment. `route_fraction` < 1 starts the robot that fraction from the end of the
     scenario's route (the quick run's shorter routes), moved back along the route in 5 % steps until what the
     trial meets (the rest of the route and the straight line to the goal) holds every terrain of the world;
-    the goal stays the scenario's, so that the straight way to it still leaves the path."""
+    the goal stays the scenario's, so that the straight way to it still leaves the path. `profile` is the robot
+    that drives and records there (its camera, body and sensors: workbench.ros.topics.PROFILES)."""
     scenario, lighting = ENV_SCENARIOS[key]
-    sim = plan(SimConfig(scenario, seed=world_seed, lighting=lighting))
+    sim = plan(SimConfig.for_profile(scenario, profile, seed=world_seed, lighting=lighting))
     sc = sim.scenario
     route = np.asarray(sc.route, float)
     assert sc.goal is not None, f"scenario {scenario} has no goal"
