@@ -135,6 +135,7 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
     provenance = {
         "workbench_version": __version__, "python": platform.python_version(),
         "model": {"path": str(model_path), "sha256": suite.inputs["model"]},
+        "profile": suite.profile,  # the simulated robot that drove (the model's)
         "known": [{"path": str(k), "sha256": h} for k, h in zip(known, suite.inputs["known"])],
         "truth": truth.to_json(), "config": asdict(cfg), "envs": envs, "methods": methods,
         "worlds": {e: _world_json(w) for e, w in worlds.items()},

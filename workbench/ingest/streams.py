@@ -177,7 +177,7 @@ def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -
     static: dict[str, tuple[str, np.ndarray]] = {}
     body = odom_frame = None
     feet_missing = None if roles.feet else f"no {robot.feet_type.replace('/msg/', '/')} topic"
-    bad_joints, seen_joints = 0, []
+    bad_joints, seen_joints = 0, list[str]()
     topics = [t for t in (roles.imu, roles.joints, roles.feet, roles.odometry, roles.camera, roles.camera_info,
                           roles.tf_static, roles.tf) if t]
     for m in rec.messages(topics):

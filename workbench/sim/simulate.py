@@ -192,9 +192,12 @@ def simulate(config: SimConfig, out: str | Path, progress: Callable[[float], Non
     speed_cam = interp("camera", traj.speed[:, None])[:, 0]
     imu = (interp("imu", sig.ang_vel), interp("imu", sig.lin_acc), interp("imu", sig.orientation))
     joints = (interp("joints", sig.joint_pos), interp("joints", sig.joint_vel), interp("joints", sig.joint_effort))
-    signals = {"foot_force": foot_force(sig)} if profile.feet == "unitree" else {}
-    feet = {name: (nearest if name == "contact" else interp)("feet", signals.get(name, getattr(sig, name, None)))
-            for name in FEET_SIGNALS.get(profile.feet, ())}
+    feet: dict[str, np.ndarray] = {}
+    if isinstance(sig, ProprioSignals):  # legs: feet (a wheeled robot has none)
+        signals = {"foot_force": foot_force(sig)} if profile.feet == "unitree" else {}
+        for name in FEET_SIGNALS.get(profile.feet, ()):
+            value = signals[name] if name in signals else getattr(sig, name)
+            feet[name] = (nearest if name == "contact" else interp)("feet", value)
     if profile.feet == "unitree":  # LowState carries the IMU and the motors too, at the feet's clock
         lowstate_imu = tuple(interp("feet", x) for x in (sig.ang_vel, sig.lin_acc, sig.orientation))
         lowstate_joints = tuple(interp("feet", x) for x in (sig.joint_pos, sig.joint_vel, sig.joint_effort))
