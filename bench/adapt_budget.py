@@ -100,10 +100,16 @@ def plot(points: list[dict], png: Path) -> None:
         ps = [p for p in points if p["env"] == env and p["balance"] == bal]
         m = [p["metres"] for p in ps]
         style = "-o" if bal == "clusters" else "--s"
-        axes[0].plot(m, [p["rank_acc_after"] or 0 for p in ps], style, label=f"{env} balance={bal}")
+        acc = [np.nan if p["rank_acc_after"] is None else p["rank_acc_after"] for p in ps]  # no samples: a gap
+        axes[0].plot(m, acc, style, label=f"{env} balance={bal}")
         axes[1].plot(m, [p["aligned_pct"] if p["aligned_pct"] is not None else np.nan for p in ps], style,
                      label=f"{env} balance={bal}")
-    for ax, title in zip(axes, ("out-of-sample ranking accuracy", "closed-loop aligned %")):
+    empty = sorted({p["metres"] for p in points if p["n_novel_samples"] == 0})
+    for ax, title in zip(axes, ("out-of-sample ranking accuracy (after)", "closed-loop aligned %")):
+        for m in empty:  # a walk so short that no camera frame saw any of its patches
+            ax.axvline(m, color="grey", lw=0.8, ls=":")
+            ax.annotate("no sample", (m, 0.5), xycoords=("data", "axes fraction"), rotation=90, fontsize=8,
+                        color="grey", ha="right")
         ax.set_xscale("log", base=2)
         ax.set_xlabel("metres of contiguous novel terrain walked (per terrain)")
         ax.set_title(title)
@@ -116,8 +122,8 @@ def plot(points: list[dict], png: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--model", required=True)
-    ap.add_argument("--known", nargs="+", required=True)
+    ap.add_argument("--model")
+    ap.add_argument("--known", nargs="+")
     ap.add_argument("--envs", default="2-D,3-D")
     ap.add_argument("--world-seed", type=int, default=0)
     ap.add_argument("--metres", default="1,2,4,8,16,32")
@@ -126,7 +132,16 @@ def main() -> None:
     ap.add_argument("--work", default="out/adapt-budget")
     ap.add_argument("--png", help="draw the curves here")
     ap.add_argument("--json", help="write every point here")
+    ap.add_argument("--replot", metavar="JSON", help="only draw --png from the points of an earlier --json")
     args = ap.parse_args()
+    if args.replot:
+        points = json.loads(Path(args.replot).read_text())
+        print(table(points))
+        if args.png:
+            plot(points, Path(args.png))
+        return
+    if not args.model or not args.known:
+        ap.error("--model and --known are needed (unless --replot)")
     log = functools.partial(print, file=sys.stderr, flush=True)
     suite = Suite(Path(args.work), args.model, args.known, OPERATOR_TRUTH, SuiteConfig(), LoopConfig(), log)
     points = []
