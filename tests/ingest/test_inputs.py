@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.cli_helpers import invoke, one_line_error, run
+from tests.cli_helpers import error_with_topics, invoke, one_line_error, run
 from workbench.cli import main
 from workbench.datasets import load
 from workbench.ros.reader import MCAP_MAGIC, open_recording
@@ -189,7 +189,7 @@ def test_topic_map_naming_a_missing_topic_is_a_one_line_error(src, tmp_path):
     out_parent = tmp_path / "out"
     out_parent.mkdir()
     res = run("ingest", src, "--out", out_parent / "ds", "--topics", toml, "--quiet")
-    one_line_error(res, src.name, "topics.camera", "/nope/image/compressed", lt.CAMERA)
+    error_with_topics(res, [src.name, "topics.camera", "/nope/image/compressed", "no such topic"], [lt.CAMERA])
     assert os.listdir(out_parent) == []
 
 
@@ -215,19 +215,23 @@ def _bad_case(name: str, tmp: Path, src: Path, work: Path, make_recording):
     if name == "mcap-magic-then-garbage":
         p = tmp / "magic.mcap"
         p.write_bytes(MCAP_MAGIC + np.random.default_rng(1).integers(0, 256, 10_000, dtype=np.uint8).tobytes())
-        return [p], ["magic.mcap"]
+        return [p], ["magic.mcap", "not a readable MCAP"]
     if name == "no-camera-info":
         p = lt.drop_topic(lt.CAMERA_INFO)(src, tmp / "no_info.mcap")
-        return [p], ["no_info.mcap", "camera_info", "topics present", lt.CAMERA, lt.IMU, lt.ODOM]
+        return [p], ["no_info.mcap", "no camera_info (CameraInfo) topic"]
     if name == "no-imu-no-joints":  # no proprioception at all: joints stay required, the absent IMU is said too
         p = lt.drop_topic(lt.IMU, lt.JOINTS)(src, tmp / "no_imu_joints.mcap")
-        return [p], ["no_imu_joints.mcap", "no joints (", "optional imu (", "topics present", lt.CAMERA]
+        return [p], ["no_imu_joints.mcap", "no joints (", "optional imu ("]
     if name == "no-imu-unusable-joints":  # a joints topic without the 12 leg joints is no proprioception either
         p = lt.chain(lt.drop_topic(lt.IMU), lt.prefix_joint_names("arm_"))(src, tmp / "no_imu_arm.mcap")
         return [p], ["no_imu_arm.mcap", "joints topic has 0 usable messages"]
     if name == "no-imu-no-odometry":  # every missing role in the one line, not one per run
         p = lt.drop_topic(lt.IMU, lt.ODOM)(src, tmp / "no_imu_odom.mcap")
-        return [p], ["no_imu_odom.mcap", "optional imu (", "odometry (", "topics present"]
+        return [p], ["no_imu_odom.mcap", "optional imu (", "odometry ("]
+    if name == "no-role-but-feet":  # every required role missing: the error's line still fits 300 characters
+        p = lt.drop_topic(lt.CAMERA, lt.CAMERA_INFO, lt.IMU, lt.JOINTS, lt.ODOM)(src, tmp / "only_feet.mcap")
+        return [p], ["only_feet.mcap", "no camera (", "camera_info (", "joints (", "odometry (",
+                     "topics (nor the optional imu ("]
     if name == "nan-orientation":
         p = lt.odometry_with_nan_orientation(50)(src, tmp / "nan_orientation.mcap")
         return [p], ["nan_orientation.mcap", "odom", "orientations"]
@@ -256,9 +260,14 @@ def _bad_case(name: str, tmp: Path, src: Path, work: Path, make_recording):
 
 
 BAD = ["empty", "random", "mcap-magic-then-garbage", "no-camera-info", "no-imu-no-joints", "no-imu-unusable-joints",
-       "no-imu-no-odometry",
+       "no-imu-no-odometry", "no-role-but-feet",
        "nan-orientation", "nan-tf-rotation", "camera-sees-sky", "nan-imu",
        "terrain-and-labels", "labels-overlap", "labels-after-end", "labels-bad-header"]
+
+
+# The missing-topic errors: the topics present (and what was lost, for a damaged log) on the line after the error.
+TOPICS_LISTED = {"no-camera-info": [lt.CAMERA, lt.IMU, lt.ODOM], "no-imu-no-joints": [lt.CAMERA, lt.ODOM],
+                 "no-imu-no-odometry": [lt.CAMERA, lt.JOINTS], "no-role-but-feet": [lt.FEET, lt.TF, lt.TF_STATIC]}
 
 
 @pytest.mark.parametrize("case", BAD)
@@ -271,7 +280,10 @@ def test_bad_input_is_a_one_line_error_and_leaves_nothing(case, src, work, tmp_p
     (out_parent / "unrelated.txt").write_text("was here")
     res = invoke("ingest", *argv, "--out", out_parent / "ds", "--quiet")  # in this process: the module's real
     # processes are the other error tests' (`run`)
-    one_line_error(res, *fragments)
+    if case in TOPICS_LISTED:  # the topics present follow on a line of their own
+        error_with_topics(res, fragments, TOPICS_LISTED[case])
+    else:
+        one_line_error(res, *fragments)
     assert sorted(os.listdir(out_parent)) == ["unrelated.txt"], "no partial dataset, no temporary folders"
 
 

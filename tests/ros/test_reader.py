@@ -285,6 +285,10 @@ def bad_inputs(tmp_path: Path, recordings: dict[str, Path]) -> dict[str, Path]:
     for suffix in (".mcap", ".bag", ".bin"):
         paths[f"noise{suffix}"] = tmp_path / f"noise{suffix}"
         paths[f"noise{suffix}"].write_bytes(rng.bytes(5000))
+    paths["magic-garbage"] = tmp_path / "magic_garbage.mcap"  # the magic, then noise: nothing of an MCAP
+    paths["magic-garbage"].write_bytes(b"\x89MCAP0\r\n" + rng.bytes(5000))
+    paths["cut-header"] = tmp_path / "cut_header.mcap"  # cut inside the header record that follows the magic
+    paths["cut-header"].write_bytes(recordings["mcap"].read_bytes()[:14])
     paths["folder"] = tmp_path / "not_a_bag_folder"
     paths["folder"].mkdir()
     (paths["folder"] / "data.db3").write_bytes(b"")
@@ -301,6 +305,8 @@ def bad_inputs(tmp_path: Path, recordings: dict[str, Path]) -> dict[str, Path]:
 
 BAD = {"missing": "no such file", "empty": "empty file, not a recording", "noise.mcap": "not an MCAP file or ROS bag",
        "noise.bag": "not an MCAP file or ROS bag", "noise.bin": "not an MCAP file or ROS bag",
+       "magic-garbage": "not a readable MCAP: its magic is followed by garbage, not a header record",
+       "cut-header": "not a readable MCAP: cut short inside its header record",
        "folder": "without metadata.yaml", "bad-yaml": "", "cut-bag": "", "bag-renamed": ".bag suffix"}
 
 

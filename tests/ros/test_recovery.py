@@ -5,6 +5,7 @@ short; and no genpy folders left in TMPDIR. Recordings come from the simulator, 
 from __future__ import annotations
 
 import itertools
+import json
 import re
 import sys
 import tempfile
@@ -22,6 +23,7 @@ from rosbags.rosbag1 import Reader as Bag1Reader
 
 from workbench.cli import main
 from workbench.errors import WorkbenchError
+from workbench.ros.bag_scan import scan_bag
 from workbench.ros.build import build, stamp
 from workbench.ros.inspect import inspect_recording
 from workbench.ros.reader import open_recording, stamp_ns
@@ -262,3 +264,63 @@ def test_reading_a_ros1_mcap_leaves_nothing_in_tmpdir(make_recording, tmp_path, 
     imu = [m for m in got if m.topic == IMU]
     assert len(imu) > 100 and type(imu[0].msg).__name__ == "_sensor_msgs__Imu"
     assert stamp_ns(imu[0].msg.header) < imu[0].log_time_ns and imu[0].msg.linear_acceleration.z > 5
+
+
+def test_inspect_reads_the_summary_only_unless_verify(small_chunks, tmp_path, capsys):
+    """Like `mcap info`, `inspect` believes an indexed MCAP's summary (its CRC checked) without decompressing a
+    chunk; --verify decompresses every chunk and checks its CRC, and so does every other reader at open."""
+    src = small_chunks["none"]
+    bad = logtools.mcap_chunks(src)[2]
+    path = logtools.flip_byte(src, tmp_path / "flipped.mcap", bad.chunk_start_offset + bad.chunk_length // 2)
+    whole, held = _all(src), _in_chunk(src, bad)
+    fast = inspect_recording(path)
+    assert fast["warnings"] == [] and fast["n_messages"] == len(whole)
+    assert main(["inspect", str(path)]) == 0
+    capsys.readouterr()
+    assert main(["inspect", str(path), "--verify"]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"workbench inspect: warning: {path}: damaged: the chunk at byte "
+                                               f"{bad.chunk_start_offset} (")
+    assert err[0].endswith(f"fails its CRC check; its {len(held)} messages are skipped")
+    assert inspect_recording(path, verify=True)["n_messages"] == len(whole) - len(held)
+
+
+def test_a_chunk_damaged_behind_inspects_fast_path_is_still_caught_by_ingest(make_recording, tmp_path):
+    src = logtools.rewrite(make_recording("concrete", duration=6.0), tmp_path / "chunks.mcap", chunk_size=256 * 1024)
+    bad = logtools.mcap_chunks(src)[1]
+    path = logtools.flip_byte(src, tmp_path / "flipped.mcap", bad.chunk_start_offset + bad.chunk_length // 2)
+    assert main(["inspect", str(path)]) == 0
+    assert main(["ingest", str(path), "--terrain", "concrete", "--out", str(tmp_path / "ds"), "--quiet"]) == 0
+    [source] = json.loads((tmp_path / "ds" / "info.json").read_text())["sources"]
+    assert [w for w in source["warnings"] if w.startswith("damaged:")] == [
+        next(w for w in inspect_recording(path, verify=True)["warnings"] if w.startswith("damaged:"))]
+    assert f"the chunk at byte {bad.chunk_start_offset} (" in source["warnings"][0]
+
+
+def _garbled_index(src: Path, dst: Path) -> Path:
+    """A copy of a ROS1 bag with everything from its index on (where its header says) replaced by noise."""
+    data = bytearray(src.read_bytes())
+    index_pos = scan_bag(src).index_pos
+    assert 0 < index_pos < len(data)
+    data[index_pos:] = np.random.default_rng(3).integers(0, 256, len(data) - index_pos, dtype=np.uint8).tobytes()
+    dst.write_bytes(bytes(data))
+    return dst
+
+
+def test_a_bag_whose_index_is_garbage_is_rebuilt_and_says_nothing_is_lost(make_recording, tmp_path, capsys):
+    src = logtools.rebag(make_recording("concrete", duration=3.0, fmt="bag"), tmp_path / "small.bag", "lz4")
+    path = _garbled_index(src, tmp_path / "garbled.bag")
+    whole = _all(src)
+    with Bag1Reader(src) as reader:
+        k = len(reader.chunks)
+    assert k > 1
+    with open_recording(path) as rec:
+        [warning] = rec.warnings
+        got = list(rec.messages())
+    assert re.fullmatch(rf"damaged: the bag's index does not read \(.+\); it was rebuilt from the {k} chunks, which "
+                        rf"hold all {len(whole)} messages: nothing is lost", warning), warning
+    assert "lost" not in warning.replace("nothing is lost", "")
+    assert [(m.topic, m.log_time_ns) for m in got] == [(m.topic, m.log_time_ns) for m in whole]
+    assert _imu_values(got) == _imu_values(whole)
+    assert main(["inspect", str(path)]) == 1  # still a damaged file: other tools cannot read it
+    assert "nothing is lost" in capsys.readouterr().err

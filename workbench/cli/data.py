@@ -41,6 +41,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     i.add_argument("recordings", nargs="+", metavar="REC",
                    help="an .mcap file, a ROS1 .bag, or a ROS2 bag folder; several give one line each")
     i.add_argument("--json", action="store_true", help="print JSON instead of a table (a list for several)")
+    i.add_argument("--verify", action="store_true",
+                   help="also decompress every MCAP chunk and check its CRC (bags: read every message); without it "
+                        "an indexed MCAP is summarised from its summary and message indexes, like `mcap info`")
 
     g = command(sub, cmd_ingest, help="recordings -> a labeled, paired vision/proprio dataset")
     g.add_argument("recordings", nargs="+", metavar="REC", help=".mcap, .bag or ROS2 bag folder")
@@ -143,7 +146,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
     from ..ros.inspect import format_inspect, format_summary, inspect_recording
     from ..ros.recording import is_damage
 
-    infos = [inspect_recording(path) for path in args.recordings]
+    infos = [inspect_recording(path, verify=args.verify) for path in args.recordings]
     if args.json:
         print(json.dumps(infos[0] if len(infos) == 1 else infos, indent=2, default=str))
     elif len(infos) == 1:

@@ -56,7 +56,9 @@ class Roles:
 
 def resolve(rec: Recording, overrides: TopicMap) -> Roles:
     present = {t.name: t.msgtype for t in rec.topics if t.count > 0}
-    listing = ", ".join(f"{n} ({t.split('/')[-1]})" for n, t in sorted(present.items())) or "none"
+    # the error's own line stays short; the topics (and what was lost, for a truncated file) follow on the next
+    listing = "\n  topics present: " + (", ".join(f"{n} ({t.split('/')[-1]})" for n, t in sorted(present.items()))
+                                        or "none")
     if rec.warnings:  # e.g. a truncated file: what was lost explains what is missing
         listing += f" ({'; '.join(rec.warnings)})"
     chosen: dict[str, str | None] = {}
@@ -65,8 +67,7 @@ def resolve(rec: Recording, overrides: TopicMap) -> Roles:
         name = getattr(overrides, role)
         if name:
             if name not in present:
-                raise WorkbenchError(f"topics.{role} is {name}, but the log has no such topic; "
-                                     f"topics present: {listing}", rec.path)
+                raise WorkbenchError(f"topics.{role} is {name}, but the log has no such topic{listing}", rec.path)
             if present[name] not in types:
                 raise WorkbenchError(f"topics.{role} is {name}, a {present[name]}, not the {role} type {types[0]}",
                                      rec.path)
@@ -75,15 +76,19 @@ def resolve(rec: Recording, overrides: TopicMap) -> Roles:
         chosen[role] = _find(role, types, present, chosen, rec, listing)
     missing = [role for role in REQUIRED if chosen[role] is None]
     if missing:  # every one at once: a user fixes them in one go, not one run at a time
-        what = "; ".join(f"{role} ({' or '.join(TYPES[role])})" for role in missing)
-        absent = [f"{role} ({TYPES[role][0]})" for role in OPTIONAL_PROPRIO if chosen[role] is None]
+        what = "; ".join(f"{role} ({' or '.join(map(_short, TYPES[role]))})" for role in missing)
+        absent = [f"{role} ({_short(TYPES[role][0])})" for role in OPTIONAL_PROPRIO if chosen[role] is None]
         nor = f" (nor the optional {', '.join(absent)})" if absent else ""
-        raise WorkbenchError(f"no {what} topic{'s' if len(missing) > 1 else ''}{nor}; topics present: {listing}",
-                             rec.path)
+        raise WorkbenchError(f"no {what} topic{'s' if len(missing) > 1 else ''}{nor}{listing}", rec.path)
     found = {role: str(chosen[role]) for role in REQUIRED}
     cam = found["camera"]
     return Roles(cam, found["camera_info"], found["joints"], found["odometry"], chosen["imu"], chosen["feet"],
                  chosen["tf"], chosen["tf_static"], present[cam])
+
+
+def _short(msgtype: str) -> str:
+    """sensor_msgs/msg/Imu -> Imu, as the topics present are listed: the error's line stays short."""
+    return msgtype.split("/")[-1]
 
 
 def _find(role, types, present, chosen, rec, listing) -> str | None:

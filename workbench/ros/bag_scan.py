@@ -69,8 +69,15 @@ class BagScan:
     entries: list[Entry] = field(default_factory=list)
     lost: list[tuple[int, int, int]] = field(default_factory=list)  # damaged chunks: messages, first, last time
     listed_chunks: int = 0  # as the bag header says, 0 where it was never finished
+    index_pos: int = 0  # where the bag header says the index starts (after the last chunk), 0 if never finished
     truncated: bool = False  # the file ends inside a record
     stopped_at: int | None = None  # the byte where records stopped parsing, if they did before the end
+    read_to: int = 0  # the end of the last record read
+
+    def index_only(self) -> bool:
+        """Whether every chunk the bag header lists was read whole, and only what comes after them (the index)
+        failed to read: nothing is lost."""
+        return (0 < self.listed_chunks == len(self.chunks) and not self.lost and 0 < self.index_pos <= self.read_to)
 
 
 def _fields(buf: bytes) -> dict[str, bytes]:
@@ -154,11 +161,12 @@ def scan_bag(path: Path) -> BagScan:
             if record is None or _op(record[0]) != OP_BAG_HEADER:
                 raise ValueError("no bag header after the magic")
             scan.listed_chunks = _u32(record[0], "chunk_count")
+            scan.index_pos = int(struct.unpack("<Q", record[0]["index_pos"])[0])
         except (_Short, KeyError, struct.error) as exc:
             raise ValueError("the bag header does not read") from exc
         lost: tuple[int, int, int] | None = None  # a damaged chunk's messages, first and last time, by its indexes
         while True:
-            at = f.tell()
+            at = scan.read_to = f.tell()
             try:
                 record = _record(f)
             except _Short:
@@ -250,6 +258,9 @@ def recovery_warning(scan: BagScan, size: int, why: BaseException) -> str:
     times = [e.time for e in scan.entries]
     upto = f" up to {(max(times) - min(times)) / 1e9:.2f} s" if times else ""
     listed = f" (the bag header lists {scan.listed_chunks})" if scan.listed_chunks > k else ""
+    if scan.index_only():
+        return (f"damaged: the bag's index does not read ({one_line(why)}); it was rebuilt from the {k} "
+                f"chunk{'s' * (k != 1)}, which hold all {n} messages: nothing is lost")
     if scan.truncated:
         return (f"truncated: recovered {n} messages in {k} complete chunk{'s' * (k != 1)}{upto}{listed}; the rest "
                 "is lost")

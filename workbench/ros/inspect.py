@@ -37,9 +37,14 @@ def _topic_dict(t: TopicInfo) -> dict[str, Any]:
             "last_ns": t.last_ns}
 
 
-def inspect_recording(path: str | Path) -> dict[str, Any]:
-    """What is in a recording: format, time span, topics with counts and mean rates, metadata, attachments."""
-    with open_recording(path) as rec:
+def inspect_recording(path: str | Path, verify: bool = False) -> dict[str, Any]:
+    """What is in a recording: format, time span, topics with counts and mean rates, metadata, attachments; an
+    indexed MCAP from its summary and message indexes alone, like `mcap info`. `verify`: also decompress every
+    chunk and check its CRC (an MCAP), or read every message (a bag), so that damage there is found."""
+    with open_recording(path, verify=verify) as rec:
+        if verify and rec.format != "mcap":
+            for _ in rec.messages():  # damage adds a warning or raises a one-line error
+                pass
         start, end = rec.start_ns, rec.end_ns
         duration = (end - start) / 1e9 if start is not None and end is not None else None
         return {

@@ -6,12 +6,14 @@ messages that do not decode; what the rest of the file holds is still read."""
 from __future__ import annotations
 
 import heapq
+import struct
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import IO, Any, NamedTuple
 
 import numpy as np
 from mcap.exceptions import EndOfFile
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Chunk, Header, MessageIndex, Metadata, Schema
 from mcap.records import Message as McapMessage
@@ -118,10 +120,13 @@ class _Contents(NamedTuple):
     source: _McapSource
 
 
-def open_mcap(path: Path) -> Recording:
+def open_mcap(path: Path, verify: bool = True) -> Recording:
+    """`verify`: decompress every chunk of an indexed file and check its CRC now, so that the summary leaves out
+    what cannot be read; else (`inspect` without --verify) the summary and message indexes alone, like `mcap info`,
+    and a damaged chunk is found (and skipped with a warning) when its messages are read."""
     size, warnings = path.stat().st_size, list[str]()
     with open(path, "rb") as f:
-        contents = _indexed(path, f, size, warnings)
+        contents = _indexed(path, f, size, warnings, verify)
     if contents is None:  # no usable summary: one pass over the whole file
         contents = _scan(path, size, warnings)
     header, stats, times, metadata, attachments, encodings, source = contents
@@ -138,7 +143,7 @@ def open_mcap(path: Path) -> Recording:
     return rec
 
 
-def _indexed(path: Path, f: IO[bytes], size: int, warnings: list[str]) -> _Contents | None:
+def _indexed(path: Path, f: IO[bytes], size: int, warnings: list[str], verify: bool) -> _Contents | None:
     """What a whole file's summary and indexes say; None where the file must be scanned instead."""
     reader = make_reader(f)
     try:
@@ -158,7 +163,7 @@ def _indexed(path: Path, f: IO[bytes], size: int, warnings: list[str]) -> _Conte
         return None
     if (disagreement := statistics_disagreement(summary, index)) is not None:
         warnings.append(disagreement)
-    bad = verify_chunks(f, index.chunks)
+    bad = verify_chunks(f, index.chunks) if verify else {}
     by_channel = index.times(frozenset(bad))
     times: dict[str, list[np.ndarray]] = {}
     for cid, t in by_channel.items():
@@ -199,6 +204,8 @@ def _scan(path: Path, size: int, warnings: list[str]) -> _Contents:
             metadata[record.name] = dict(record.metadata)
         elif isinstance(record, Attachment):
             attachments[record.name] = bytes(record.data)
+    if header is None:  # every MCAP starts with one: none read is garbage after the magic, or a file cut inside it
+        raise WorkbenchError(f"not a readable MCAP: {_no_header(path)}", path)
     origin = min([*(min(t) for t in times.values()), *(d.chunk.message_start_time for d, _ in stream.damaged)],
                  default=None)
     warnings += [_lost_chunk(d.chunk.message_start_time, d.chunk.message_end_time, origin, d.offset, d.problem, n)
@@ -215,6 +222,18 @@ def _scan(path: Path, size: int, warnings: list[str]) -> _Contents:
     return _Contents(header, stats, {topic: np.array(t, np.int64) for topic, t in times.items()}, metadata,
                      attachments, {c.message_encoding for c in stream.channels.values()},
                      _McapSource(path, streamed=True, in_order=in_order))
+
+
+def _no_header(path: Path) -> str:
+    """Why a scan met no Header record, the first record of every MCAP."""
+    with open(path, "rb") as f:
+        f.seek(len(MCAP_MAGIC))
+        head = f.read(9)  # opcode, uint64 length
+    if head and head[0] != Opcode.HEADER:
+        return "its magic is followed by garbage, not a header record"
+    if len(head) < 9 or len(MCAP_MAGIC) + 9 + struct.unpack_from("<Q", head, 1)[0] > path.stat().st_size:
+        return "cut short inside its header record"
+    return "its header record does not parse"
 
 
 Item = tuple[Schema | None, Channel, McapMessage]

@@ -50,17 +50,19 @@ def _field(msg: Any, name: str) -> Any:
     raise AttributeError(f"{type(msg).__name__} has no field {name!r}; it has {', '.join(names)}")
 
 
-def open_recording(path: str | Path) -> Recording:
+def open_recording(path: str | Path, verify: bool = True) -> Recording:
     """Open an MCAP file, a ROS1 .bag or a ROS2 bag folder; raises WorkbenchError for anything else, or for a
-    file too damaged to read. The Recording is a context manager: `with open_recording(path) as rec: ...`."""
+    file too damaged to read. The Recording is a context manager: `with open_recording(path) as rec: ...`.
+    `verify=False`: an indexed MCAP's chunks are not decompressed at open (see open_mcap); reading its messages
+    still checks each chunk it reads."""
     path = Path(path)
     try:
-        return _open(path)
+        return _open(path, verify)
     except READ_ERRORS as exc:  # a library's complaint about the user's file, worded as one line
         raise WorkbenchError(f"cannot read recording: {one_line(exc)}", path) from exc
 
 
-def _open(path: Path) -> Recording:
+def _open(path: Path, verify: bool) -> Recording:
     if path.name == "metadata.yaml" and path.is_file():
         path = path.parent
     if not path.exists():
@@ -74,7 +76,7 @@ def _open(path: Path) -> Recording:
     with open(path, "rb") as f:
         head = f.read(16)
     if head.startswith(MCAP_MAGIC):
-        return open_mcap(path)
+        return open_mcap(path, verify)
     if head.startswith(BAG_MAGIC):
         if path.suffix != ".bag":  # AnyReader picks the ROS1 reader by suffix alone
             raise WorkbenchError("a ROS1 bag, but it is only read with a .bag suffix; rename it", path)
