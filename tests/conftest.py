@@ -28,6 +28,7 @@ SLOW_FIXTURES = {"trained_model", "known_datasets", "adapted", "novel_sources", 
                  "quick_tables", "rca"}
 SLOW_MODULES = {"test_cli.py", "test_recordings.py", "ingest/test_inputs.py", "ingest/test_pipeline.py",
                 "ingest/test_sample_logs.py", "ingest/test_spot_ros2.py", "ingest/test_camera_duplicates.py",
+                "test_fuzz.py",
                 "sim/test_simulate.py", "sim/test_profiles.py", "ros/test_reader.py", "evaluate/test_worlds.py",
                 "evaluate/test_reference.py", "evaluate/test_deploy.py", "evaluate/test_closed_loop.py"}
 

@@ -4,6 +4,7 @@ file against its info.json (sizes and hashes, see checksums.py, and contents); p
 from __future__ import annotations
 
 import os
+import tokenize
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -323,7 +324,8 @@ def _read_npy(path: Path, dtype: type, shape: tuple[int, ...], mmap: bool) -> np
     try:
         # Never unpickle: a dataset is data, and a pickle in it could run code.
         arr = np.load(path, mmap_mode="r" if mmap else None, allow_pickle=False)
-    except (ValueError, OSError, EOFError) as e:
+    # a damaged header: numpy's parser raises ValueError, or tokenize's TokenError where a bracket is left open
+    except (ValueError, OSError, EOFError, tokenize.TokenError) as e:
         raise WorkbenchError(f"cannot read ({_one_line(e)}); truncated or corrupt?", path) from None
     if arr.dtype != np.dtype(dtype):
         raise WorkbenchError(f"holds {arr.dtype}, expected {np.dtype(dtype)}", path)

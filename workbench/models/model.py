@@ -161,9 +161,7 @@ def load(path: str | Path) -> PaternModel:
     try:
         n_features = raw.pop("n_features")
         # Models written before vis_pool/vis_padding existed had padded convolutions on the full-size patch.
-        arch_meta = {"vis_pool": 1, "vis_padding": 2, **raw.pop("architecture")}
-        arch_args: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in arch_meta.items()}
-        arch = Architecture(**arch_args)
+        arch = _architecture(raw.pop("architecture"), path)
         norm = raw.pop("normalization", None) or {}
         meta = relocated(from_json(ModelMeta, raw, META_FILE),
                          lambda p, optional: _from_disk(p, path, model_relative, optional))
@@ -171,7 +169,7 @@ def load(path: str | Path) -> PaternModel:
         raise WorkbenchError(f"{META_FILE} has no {e.args[0]!r}", path) from None
     except (RecordError, TypeError) as e:
         raise WorkbenchError(f"{META_FILE} does not describe a model: {e}", path) from None
-    mean, std = (np.asarray(norm[k], np.float32) if k in norm else None for k in ("mean", "std"))
+    mean, std = (_vector(norm, k, path) for k in ("mean", "std"))
     if meta.preferences or meta.method != "rca":  # RCA on unlabeled data has no ranking; PATERN needs one
         try:
             parse(meta.preferences)
@@ -193,7 +191,61 @@ def load(path: str | Path) -> PaternModel:
                              f"{(str(e).splitlines() or [type(e).__name__])[0]}", path) from None
     if bad := _non_finite(tensors):
         raise WorkbenchError(f"{WEIGHTS_FILE} holds NaN or infinite weights ({bad})", path)
+    size = meta.patch.get("size_px") if isinstance(meta.patch, dict) else None
+    size = size if isinstance(size, int) and 0 < size <= MAX_WIDTH else 64
+    try:  # weights of the right shapes can still be laid out for another patch (vis_pool, vis_padding)
+        with torch.no_grad():
+            model.f_vis(torch.zeros(1, 3, size, size))
+    except RuntimeError as e:
+        raise WorkbenchError(f"{META_FILE}: its architecture does not fit a {size}-pixel patch: "
+                             f"{(str(e).splitlines() or [type(e).__name__])[0]}", path) from None
     return model.eval()
+
+
+MAX_WIDTH = 4096  # the largest layer width, pooling or padding model.json may give (the networks use 8-128)
+
+
+def _architecture(value: Any, path: Path) -> Architecture:
+    """model.json's architecture, each setting of its default's kind and size: a damaged one is an error here,
+    not a tensor of absurd size (or of None) made from it."""
+    if not isinstance(value, dict):
+        raise WorkbenchError(f"{META_FILE}: architecture is not an object", path)
+    # Models written before vis_pool/vis_padding existed had padded convolutions on the full-size patch.
+    values: dict[str, Any] = {"vis_pool": 1, "vis_padding": 2, **value}
+    default = asdict(Architecture())
+    for key, v in values.items():
+        want = default.get(key)
+        items = v if isinstance(want, tuple) and isinstance(v, list) and len(v) == len(want) else [v]
+        if isinstance(want, bool):
+            ok = isinstance(v, bool)
+        elif want is not None:
+            low = 0 if key == "vis_padding" else 1
+            ok = all(type(x) is int and low <= x <= MAX_WIDTH for x in items) and isinstance(v, type(want) | list)
+        else:
+            raise WorkbenchError(f"{META_FILE}: architecture has an unknown setting {key!r}", path)
+        if not ok:
+            raise WorkbenchError(f"{META_FILE}: architecture.{key} is {json.dumps(v)[:60]}, not "
+                                 f"{'true or false' if isinstance(want, bool) else 'a count like ' + json.dumps(want)}",
+                                 path)
+    args: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
+    return Architecture(**args)
+
+
+def _vector(norm: Any, key: str, path: Path) -> np.ndarray | None:
+    """normalization.mean or .std of model.json: finite numbers (the shape is checked by the caller)."""
+    if not isinstance(norm, dict):
+        raise WorkbenchError(f"{META_FILE}: normalization is not an object", path)
+    if key not in norm:
+        return None
+    try:
+        with np.errstate(over="ignore"):  # a number beyond float32 becomes inf, refused below
+            v = np.asarray(norm[key], np.float32)
+    except (TypeError, ValueError):
+        v = np.array([np.nan], np.float32)
+    if v.dtype != np.float32 or not np.isfinite(v).all() or (key == "std" and (v <= 0).any()):
+        raise WorkbenchError(f"{META_FILE}: normalization.{key} holds other than finite numbers"
+                             f"{' above 0' if key == 'std' else ''}", path)
+    return v
 
 
 def _to_disk(p: str, folder: Path, optional: bool) -> str:

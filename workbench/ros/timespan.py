@@ -31,11 +31,12 @@ def consistent_span(times: np.ndarray) -> Span | None:
     """The window of `times` (ns, any order) without isolated outliers; None without times."""
     if len(times) == 0:
         return None
-    t = np.sort(np.asarray(times, np.int64))
+    # Python ints from here: the differences of damaged times near ±2**63 would overflow int64
+    t = np.sort(np.asarray(times, np.int64)).tolist()
     if len(t) < MIN_MESSAGES:
         return Span(int(t[0]), int(t[-1]))
     lo_i, hi_i = int(TAIL * (len(t) - 1)), int(np.ceil((1 - TAIL) * (len(t) - 1)))
-    gap = max(int(t[hi_i] - t[lo_i]), MIN_GAP_NS)
+    gap = max(t[hi_i] - t[lo_i], MIN_GAP_NS)
     first, last = lo_i, hi_i
     while first > 0 and t[first] - t[first - 1] <= gap:
         first -= 1
