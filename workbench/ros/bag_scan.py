@@ -260,7 +260,7 @@ def recovery_warning(scan: BagScan, size: int, why: BaseException) -> str:
     listed = f" (the bag header lists {scan.listed_chunks})" if scan.listed_chunks > k else ""
     if scan.index_only():
         return (f"damaged: the bag's index does not read ({one_line(why)}); it was rebuilt from the {k} "
-                f"chunk{'s' * (k != 1)}, which hold all {n} messages: nothing is lost")
+                f"chunk{'s' * (k != 1)}, which hold{'s' * (k == 1)} all {n} messages: nothing is lost")
     if scan.truncated:
         return (f"truncated: recovered {n} messages in {k} complete chunk{'s' * (k != 1)}{upto}{listed}; the rest "
                 "is lost")
