@@ -266,7 +266,7 @@ def report(results: Results, targets: list[str]) -> int:
     bad = 0
     for target in targets:
         for outcome, lines in results[target][1].items():
-            bad += len(lines) if outcome != "bad-error" else 0
+            bad += len(lines)
             print(f"\n{target} {outcome} ({len(lines)}):")
             for line in lines[:20]:
                 print(f"  {line}")
