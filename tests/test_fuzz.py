@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.datasets.conftest import make_content, write
+from tests.datasets.conftest import drop_checksums, make_content, write
 from workbench.datasets import load
 from workbench.errors import WorkbenchError
 from workbench.models import load as load_model
@@ -116,3 +116,16 @@ def test_log_times_at_both_ends_of_int64_do_not_overflow():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert consistent_span(np.concatenate([busy, [-(2**63), 2**63 - 1]])) == Span(int(busy[0]), int(busy[-1]))
+
+
+def test_a_parquet_footer_naming_a_column_in_other_than_utf8_is_a_one_line_error(tmp_path):
+    """pyarrow decodes the footer's column names when asked for the schema: a flipped byte there was a
+    UnicodeDecodeError (the dataset's checksums left out, as a dataset written before them has none)."""
+    out = drop_checksums(write(tmp_path / "ds", make_content()))
+    data = bytearray((out / "samples.parquet").read_bytes())
+    data[data.index(b"terrain")] = 0xF9  # the first: the footer's schema, after the column chunks
+    (out / "samples.parquet").write_bytes(bytes(data))
+    with pytest.raises(WorkbenchError) as info:
+        load(out)
+    assert str(info.value) == (f"{out / 'samples.parquet'}: not a readable parquet file ('utf-8' codec can't decode "
+                               "byte 0xf9 in position 0: invalid start byte)")

@@ -293,7 +293,8 @@ def _read_samples(path: Path, info: DatasetInfo) -> tuple[pa.Table, hash_cache.K
                 if got != f.type:
                     raise WorkbenchError(f"column {f.name!r} is {got}, expected {f.type}", path)
             table = pf.read(columns=list(SAMPLE_COLUMNS), use_threads=False)
-    except (pa.ArrowException, OSError) as e:
+    # UnicodeDecodeError: a name in the footer's schema that is not UTF-8 (pyarrow decodes it in schema_arrow)
+    except (pa.ArrowException, OSError, UnicodeDecodeError) as e:
         raise WorkbenchError(f"not a readable parquet file ({_one_line(e)})", path) from None
     for name in SAMPLE_COLUMNS:
         if name not in NULLABLE and table.column(name).null_count:
