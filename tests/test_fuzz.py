@@ -5,18 +5,23 @@ one line. Then one test per class of bug the fuzzer found, each a deterministic 
 from __future__ import annotations
 
 import json
+import re
 import shutil
+import sqlite3
 import sys
 import warnings
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tests.datasets.conftest import drop_checksums, make_content, write
+from tests.ros.test_reader import write_sample
 from workbench.datasets import load
 from workbench.errors import WorkbenchError
 from workbench.models import load as load_model
+from workbench.ros.reader import open_recording
 from workbench.ros.timespan import Span, consistent_span
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -129,3 +134,17 @@ def test_a_parquet_footer_naming_a_column_in_other_than_utf8_is_a_one_line_error
         load(out)
     assert str(info.value) == (f"{out / 'samples.parquet'}: not a readable parquet file ('utf-8' codec can't decode "
                                "byte 0xf9 in position 0: invalid start byte)")
+
+
+def test_a_db3_message_stored_as_a_number_is_a_one_line_error(tmp_path):
+    """sqlite keeps any type in any column: a flipped byte in a record's header made a message's data an integer,
+    which rosbags handed on to the CDR decoder (a TypeError)."""
+    bag = write_sample(tmp_path / "bag", "ros2-sqlite3")
+    [db] = bag.glob("*.db3")
+    with closing(sqlite3.connect(db)) as con, con:
+        con.execute("UPDATE messages SET data = 7 WHERE id = (SELECT MIN(id) FROM messages)")
+    with pytest.raises(WorkbenchError) as info:
+        with open_recording(bag) as rec:
+            list(rec.messages())
+    assert re.fullmatch(rf"{re.escape(str(bag))}: cannot read messages: a message on /\S+ at \d+ ns is stored as int, "
+                        "not bytes", str(info.value)), str(info.value)

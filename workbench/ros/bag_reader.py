@@ -196,6 +196,8 @@ class _RosbagsSource:
         if not conns:  # AnyReader reads an empty connection filter as "all connections"
             return
         for conn, t, raw in self.reader.messages(connections=conns):
+            if not isinstance(raw, (bytes, bytearray, memoryview)):  # a damaged .db3 row: sqlite keeps any type
+                raise ValueError(f"a message on {conn.topic} at {t} ns is stored as {type(raw).__name__}, not bytes")
             yield Message(conn.topic, conn.msgtype, t, self.reader.deserialize(raw, conn.msgtype))
 
     def close(self) -> None:
