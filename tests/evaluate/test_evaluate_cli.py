@@ -89,11 +89,13 @@ def test_ablations_and_a_held_out_world_are_rows_of_their_own(trained_model, kno
     assert res.returncode == 0, res.stderr
     t = json.loads(js.read_text())
     rows = {"patern-", "patern+", "patern+/rule=paper", "patern+/no_guard", "patern+/no_familiar",
-            "patern+/no_jitter", "patern+/balance=none", "patern+/novel_split=stretches", "patern+/other_world",
+            "patern+/no_jitter", "patern+/balance=none", "patern+/novel_split=stretches", "patern+/anchor=none",
+            "patern+/other_world",
             "patern+/supplement", "patern+/round=2"}
     assert set(t["aligned_pct"]) == rows and all(set(v) == {"3-N"} for v in t["aligned_pct"].values())
     for line in ("PATERN⁺ rule=paper", "PATERN⁺ no feature guard", "PATERN⁺ no keep_familiar",
                  "PATERN⁺ no f_pro jitter", "PATERN⁺ balance=none", "PATERN⁺ novel_split=stretches",
+                 "PATERN⁺ anchor=none",
                  "PATERN⁺ adapted in world 1", "PATERN⁺ (deployments + 5 s)", "PATERN⁺ round 2",
                  "in-sample acc", "out-of-sample acc (before -> after)"):
         assert line in res.stdout
