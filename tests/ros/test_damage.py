@@ -102,7 +102,9 @@ def test_a_damaged_message_definition_is_a_one_line_error(tmp_path, schema_text)
         assert rec.topics[0].count == 1
         with pytest.raises(WorkbenchError, match="cannot read messages") as info:
             list(rec.messages())
-    assert str(info.value).startswith(f"{path}: ") and "\n" not in str(info.value)
+    # the error names the topic and its type
+    assert str(info.value).startswith(f"{path}: cannot read messages on /imu (sensor_msgs/msg/Imu): its definition "
+                                      "does not parse: ") and "\n" not in str(info.value)
 
 
 def _edit_metadata(folder: Path, change) -> None:

@@ -37,8 +37,11 @@ def test_inspect_mcap(recordings):  # noqa: F811
     assert info["start_iso"] == "2023-11-14T22:13:20.000000000Z"
     assert info["end_iso"] == "2023-11-14T22:13:20.166000000Z"
     topics = {t["name"]: t for t in info["topics"]}
-    assert topics["/imu"]["rate_hz"] == pytest.approx(200.0)
-    assert topics["/camera/camera_info"]["rate_hz"] == pytest.approx(10.0)
+    # rates over the recording's span (0.166 s), each topic's own span beside: the IMU's 20 messages span 0.095 s
+    assert topics["/imu"]["rate_hz"] == pytest.approx(19 / 0.166)
+    assert topics["/imu"]["span_s"] == pytest.approx(0.095)
+    assert topics["/camera/camera_info"]["rate_hz"] == pytest.approx(1 / 0.166)
+    assert topics["/camera/camera_info"]["span_s"] == pytest.approx(0.1)
     assert topics["/tf_static"]["rate_hz"] is None  # a single message has no rate
     assert topics["/feet"]["msgtype"] == "spot_msgs/msg/FootStateArray"
     assert info["metadata"] == METADATA
@@ -61,9 +64,9 @@ def test_format_inspect_table(recordings):  # noqa: F811
     text = format_inspect(inspect_recording(recordings["mcap-ros1"]))
     assert "profile ros1" in text and "messages:    52" in text
     imu_line = next(line for line in text.splitlines() if line.strip().startswith("/imu "))
-    assert imu_line.split() == ["/imu", "sensor_msgs/msg/Imu", "20", "200.00", "Hz"]
+    assert imu_line.split() == ["/imu", "sensor_msgs/msg/Imu", "20", "114.46", "Hz", "0.095", "s"]
     tf_static = next(line for line in text.splitlines() if line.strip().startswith("/tf_static"))
-    assert tf_static.split()[-1] == "-"
+    assert tf_static.split()[-3:] == ["-", "0.000", "s"]  # one message: no rate, a span of 0
     assert "robot:" in text and "site: ahg" in text and "calib.yaml" in text and "256 B" in text
 
 

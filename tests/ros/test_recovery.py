@@ -175,7 +175,8 @@ def test_one_absurd_log_time_is_left_out_of_the_span(make_recording, tmp_path):
     imu = next(t for t in info["topics"] if t["name"] == IMU)
     assert (imu["count"], imu["first_ns"], imu["last_ns"]) == (truth[IMU].count, truth[IMU].first_ns,
                                                                 truth[IMU].last_ns)
-    assert imu["rate_hz"] == pytest.approx((truth[IMU].count - 1) / ((truth[IMU].last_ns - truth[IMU].first_ns) / S))
+    assert imu["rate_hz"] == pytest.approx((truth[IMU].count - 1) / info["duration_s"])  # over the recording's span
+    assert imu["span_s"] == pytest.approx((truth[IMU].last_ns - truth[IMU].first_ns) / S)
     with open_recording(path) as rec:
         assert len(list(rec.messages())) == n  # the message itself is still there, last in log-time order
     assert main(["inspect", str(path)]) == 0  # readable, as recorded; the warning says what the span means

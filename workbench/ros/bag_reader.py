@@ -13,13 +13,13 @@ from typing import Any
 
 import numpy as np
 from mcap.reader import make_reader
-from rosbags.highlevel import AnyReader
 from ruamel.yaml import YAML
 
 from ..errors import WorkbenchError
+from .anyreader import Reader
 from .bag_scan import ScanSource, bag_typestore, lost_warnings, recovery_warning, scan_bag, scan_stats
 from .mcap_index import indexed_stats
-from .recording import READ_ERRORS, Message, Recording, TopicStats, add_stats, one_line
+from .recording import READ_ERRORS, Message, Recording, TopicStats, add_stats, one_line, ros2_name
 from .timespan import clip_outliers
 from .typestore import typestore
 from .writer import sidecar_path
@@ -104,7 +104,7 @@ def _mistyped(info: dict[str, Any]) -> str | None:
 
 def open_rosbags(path: Path, fmt: str, storage: str | None, extras: Extras, info: dict | None = None) -> Recording:
     default = typestore(2)
-    reader = AnyReader([path], default_typestore=default)
+    reader = Reader([path], default_typestore=default)
     try:
         reader.open()
     except READ_ERRORS as exc:
@@ -114,10 +114,10 @@ def open_rosbags(path: Path, fmt: str, storage: str | None, extras: Extras, info
     try:
         # AnyReader falls back to the default typestore only when *no* connection carries a definition,
         # so types missing from a partly described bag (spot_msgs, say) are added here
-        if {c.msgtype for c in reader.connections} - (known := set(reader.typestore.fielddefs)):
+        if {ros2_name(c.msgtype) for c in reader.connections} - (known := set(reader.typestore.fielddefs)):
             reader.typestore.register({k: v for k, v in default.fielddefs.items() if k not in known})
         stats: dict[str, TopicStats] = {}
-        for conn in reader.connections:
+        for conn in [*reader.connections, *(c for c, _ in reader.skipped)]:
             add_stats(stats, conn.topic, TopicStats(conn.msgtype, conn.msgcount, None, None))
         times = _indexed_times(reader, path, info)
         if times is None:  # no index to ask: read every timestamp, decoding nothing
@@ -126,7 +126,7 @@ def open_rosbags(path: Path, fmt: str, storage: str | None, extras: Extras, info
             add_stats(stats, topic, TopicStats("", 0, first, last))
         metadata, attachments, warnings = extras
         return Recording(path, fmt, "ros1" if fmt == "bag" else "ros2", storage, stats, metadata, attachments,
-                         list(warnings), _RosbagsSource(reader))
+                         list(warnings), _RosbagsSource(reader), {c.topic: why for c, why in reader.skipped})
     except BaseException:
         reader.close()
         raise
@@ -160,7 +160,7 @@ def _recovered(path: Path, extras: Extras, why: BaseException) -> Recording:
 Times = list[tuple[str, int | None, int | None]]  # (topic, first, last) log times
 
 
-def _indexed_times(reader: AnyReader, path: Path, info: dict | None) -> Times | None:
+def _indexed_times(reader: Reader, path: Path, info: dict | None) -> Times | None:
     """(topic, first, last) log times from the storage's own indexes; None where it has none to ask."""
     if not reader.is2:  # rosbag1 readers load the per-connection index at open
         owners: list[Any] = [c.owner for c in reader.connections]  # typed `object` by rosbags
@@ -188,7 +188,7 @@ def _indexed_times(reader: AnyReader, path: Path, info: dict | None) -> Times | 
 
 
 class _RosbagsSource:
-    def __init__(self, reader: AnyReader):
+    def __init__(self, reader: Reader):
         self.reader = reader
 
     def messages(self, wanted: set[str] | None) -> Iterator[Message]:
@@ -198,7 +198,8 @@ class _RosbagsSource:
         for conn, t, raw in self.reader.messages(connections=conns):
             if not isinstance(raw, (bytes, bytearray, memoryview)):  # a damaged .db3 row: sqlite keeps any type
                 raise ValueError(f"a message on {conn.topic} at {t} ns is stored as {type(raw).__name__}, not bytes")
-            yield Message(conn.topic, conn.msgtype, t, self.reader.deserialize(raw, conn.msgtype))
+            msgtype = ros2_name(conn.msgtype)  # a ROS2 folder's metadata may say sensor_msgs/Imu
+            yield Message(conn.topic, msgtype, t, self.reader.deserialize(raw, msgtype))
 
     def close(self) -> None:
         if self.reader.stack is not None:

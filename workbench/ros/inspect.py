@@ -25,16 +25,23 @@ def _size(path: Path) -> int:
     return path.stat().st_size
 
 
-def rate_hz(t: TopicInfo) -> float | None:
-    """Mean rate over the topic's own span; undefined for fewer than two messages or a zero span."""
-    if t.count < 2 or t.first_ns is None or t.last_ns is None or t.last_ns <= t.first_ns:
+def rate_hz(t: TopicInfo, duration_s: float | None) -> float | None:
+    """Mean rate over the recording's span, (count - 1) / duration: exact for a topic published all through it, and
+    a topic published only in part of it (10 /rosout lines in 21.7 s) is not shown at the rate of its burst. None
+    for fewer than two messages or a recording of no span."""
+    if t.count < 2 or not duration_s:
         return None
-    return (t.count - 1) / ((t.last_ns - t.first_ns) / 1e9)
+    return (t.count - 1) / duration_s
 
 
-def _topic_dict(t: TopicInfo) -> dict[str, Any]:
-    return {"name": t.name, "msgtype": t.msgtype, "count": t.count, "rate_hz": rate_hz(t), "first_ns": t.first_ns,
-            "last_ns": t.last_ns}
+def span_s(t: TopicInfo) -> float | None:
+    """The topic's own span, first to last message; None without messages."""
+    return (t.last_ns - t.first_ns) / 1e9 if t.first_ns is not None and t.last_ns is not None else None
+
+
+def _topic_dict(t: TopicInfo, duration_s: float | None) -> dict[str, Any]:
+    return {"name": t.name, "msgtype": t.msgtype, "count": t.count, "rate_hz": rate_hz(t, duration_s),
+            "span_s": span_s(t), "first_ns": t.first_ns, "last_ns": t.last_ns, "skipped": t.skipped}
 
 
 def inspect_recording(path: str | Path, verify: bool = False) -> dict[str, Any]:
@@ -51,7 +58,7 @@ def inspect_recording(path: str | Path, verify: bool = False) -> dict[str, Any]:
             "path": str(rec.path), "format": rec.format, "profile": rec.profile, "storage": rec.storage,
             "size_bytes": _size(rec.path), "duration_s": duration,
             "start_ns": start, "end_ns": end, "start_iso": iso_utc(start), "end_iso": iso_utc(end),
-            "n_messages": sum(t.count for t in rec.topics), "topics": [_topic_dict(t) for t in rec.topics],
+            "n_messages": sum(t.count for t in rec.topics), "topics": [_topic_dict(t, duration) for t in rec.topics],
             "metadata": {name: dict(values) for name, values in rec.metadata.items()},
             "attachments": [{"name": name, "size": len(data)} for name, data in rec.attachments.items()],
             "warnings": list(rec.warnings),
@@ -100,11 +107,14 @@ def format_inspect(info: dict[str, Any]) -> str:
         ]
     lines.append(f"topics:      {len(info['topics'])}")
     if info["topics"]:
-        rows = [["topic", "type", "count", "rate"]]
+        rows = [["topic", "type", "count", "rate", "span"]]
         for t in info["topics"]:
             rate = f"{t['rate_hz']:.2f} Hz" if t["rate_hz"] is not None else "-"
-            rows.append([t["name"], t["msgtype"], str(t["count"]), rate])
-        lines += _table(rows, right={2, 3})
+            span = f"{t['span_s']:.3f} s" if t["span_s"] is not None else "-"
+            rows.append([t["name"], t["msgtype"], str(t["count"]), rate, span]
+                        + ([f"skipped: {t['skipped']}"] if t.get("skipped") else []))
+        width = max(map(len, rows))
+        lines += _table([row + [""] * (width - len(row)) for row in rows], right={2, 3, 4})
     lines.append(f"metadata:    {len(info['metadata'])}")
     for name, values in info["metadata"].items():
         lines.append(f"  {name}:")

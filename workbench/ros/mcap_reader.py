@@ -20,6 +20,7 @@ from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from ..errors import WorkbenchError
+from .anyreader import schema_kind
 from .mcap_index import (
     MAGIC_SIZE,
     ChunkEntry,
@@ -118,6 +119,17 @@ class _Contents(NamedTuple):
     attachments: dict[str, bytes]
     encodings: set[str]  # message encodings of the channels
     source: _McapSource
+    skipped: dict[str, str]  # topic -> why its messages are not read (a service's schema)
+
+
+def _skipped(channels: Iterable[Channel], schemas: dict[int, Schema]) -> dict[str, str]:
+    """The topics whose schema is a service's or an action's, which no decoder reads, and why."""
+    out = {}
+    for ch in channels:
+        if (schema := schemas.get(ch.schema_id)) is not None and \
+                (kind := schema_kind(schema.name, schema.data.decode(errors="replace"))) is not None:
+            out[ch.topic] = kind
+    return out
 
 
 def open_mcap(path: Path, verify: bool = True) -> Recording:
@@ -129,14 +141,15 @@ def open_mcap(path: Path, verify: bool = True) -> Recording:
         contents = _indexed(path, f, size, warnings, verify)
     if contents is None:  # no usable summary: one pass over the whole file
         contents = _scan(path, size, warnings)
-    header, stats, times, metadata, attachments, encodings, source = contents
+    header, stats, times, metadata, attachments, encodings, source, skipped = contents
     warnings += clip_outliers(stats, times)
     profile = header.profile if header is not None else ""
     if profile not in ("ros1", "ros2"):
         if encodings - {"cdr", "ros1"}:
             raise WorkbenchError(f"not a ROS recording (message encodings: {', '.join(sorted(encodings))})", path)
         profile = "ros1" if "ros1" in encodings else "ros2"
-    rec = Recording(path, "mcap", profile, None, stats, metadata, attachments, warnings, source)
+    rec = Recording(path, "mcap", profile, None, stats, metadata, attachments, warnings, source, skipped)
+    source.skipped = set(skipped)
     source.warnings = rec.warnings  # what reading messages finds is added to the recording's warnings
     if source.origin_ns is None:
         source.origin_ns = rec.start_ns
@@ -180,7 +193,8 @@ def _indexed(path: Path, f: IO[bytes], size: int, warnings: list[str], verify: b
     return _Contents(header, index_stats(summary, by_channel), topic_times,
                      {m.name: dict(m.metadata) for m in reader.iter_metadata()},
                      {a.name: bytes(a.data) for a in reader.iter_attachments()},
-                     {c.message_encoding for c in summary.channels.values()}, source)
+                     {c.message_encoding for c in summary.channels.values()}, source,
+                     _skipped(summary.channels.values(), summary.schemas))
 
 
 def _scan(path: Path, size: int, warnings: list[str]) -> _Contents:
@@ -221,7 +235,8 @@ def _scan(path: Path, size: int, warnings: list[str]) -> _Contents:
                         "bytes; the rest is lost")
     return _Contents(header, stats, {topic: np.array(t, np.int64) for topic, t in times.items()}, metadata,
                      attachments, {c.message_encoding for c in stream.channels.values()},
-                     _McapSource(path, streamed=True, in_order=in_order))
+                     _McapSource(path, streamed=True, in_order=in_order),
+                     _skipped(stream.channels.values(), stream.schemas))
 
 
 def _no_header(path: Path) -> str:
@@ -251,6 +266,7 @@ class _McapSource:
         # kept for the recording's lifetime: both factories cache generated types per schema
         self.factories = (Ros2CdrDecoderFactory(), Ros1DecoderFactory())
         self.decoders: dict[int, Callable[[bytes], Any]] = {}
+        self.skipped: set[str] = set()  # topics whose messages are not read (the recording warns of each)
 
     def messages(self, wanted: set[str] | None) -> Iterator[Message]:
         if not self.streamed:
@@ -259,15 +275,18 @@ class _McapSource:
         stream = _Stream(self.path)
         items: Iterable[Item] = (
             (stream.schemas.get(ch.schema_id), ch, r) for r in stream if isinstance(r, McapMessage)
-            and (ch := stream.channels.get(r.channel_id)) and (wanted is None or ch.topic in wanted))
+            and (ch := stream.channels.get(r.channel_id)) and self._wanted(ch, wanted))
         if not self.in_order:  # file order is log-time order in most recordings; only otherwise hold and sort
             items = sorted(items, key=lambda item: item[2].log_time)
         yield from self._decoded(items)
 
+    def _wanted(self, channel: Channel, wanted: set[str] | None) -> bool:
+        return (wanted is None or channel.topic in wanted) and channel.topic not in self.skipped
+
     def _indexed(self, wanted: set[str] | None) -> Iterator[Item]:
         """The chunks' messages in log-time order (ties in file order), as mcap's own reader merges them: a
         chunk is opened when no message still held can come after its first."""
-        ids = {cid for cid, ch in self.channels.items() if wanted is None or ch.topic in wanted}
+        ids = {cid for cid, ch in self.channels.items() if self._wanted(ch, wanted)}
         held: list[tuple[int, int, int, Item]] = []
         with open(self.path, "rb") as f:
             for c in sorted(self.chunks, key=lambda c: (c.start_ns, c.offset)):
@@ -315,7 +334,8 @@ class _McapSource:
                 decoder = next((d for factory in self.factories
                                 if (d := factory.decoder_for(channel.message_encoding, schema)) is not None), None)
             except SCHEMA_ERRORS as exc:  # a damaged message definition
-                raise WorkbenchError(f"cannot read messages: {one_line(exc)}", self.path) from exc
+                raise WorkbenchError(f"cannot read messages on {channel.topic} ({_type_of(schema)}): its definition "
+                                     f"does not parse: {one_line(exc)}", self.path) from exc
             if decoder is None:
                 raise WorkbenchError(f"no decoder for {channel.message_encoding} on {channel.topic}", self.path)
             self.decoders[channel.id] = decoder

@@ -96,6 +96,7 @@ class TopicInfo:
     count: int  # messages on the topic
     first_ns: int | None  # earliest log time, ns; None without messages
     last_ns: int | None  # latest log time, ns; None without messages
+    skipped: str | None = None  # why its messages are not read (a service's schema, say); None: they are
 
 
 @dataclass(frozen=True)
@@ -107,9 +108,10 @@ class Message:
 
 
 def ros2_name(typename: str) -> str:
-    """sensor_msgs/Imu -> sensor_msgs/msg/Imu; names already in ROS2 spelling pass through."""
+    """sensor_msgs/Imu -> sensor_msgs/msg/Imu, as every format's types are shown and matched; names already in
+    ROS2 spelling (test_msgs/srv/BasicTypes_Event too) pass through."""
     parts = typename.split("/")
-    return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 else typename
+    return f"{parts[0]}/msg/{parts[1]}" if len(parts) == 2 and all(parts) else typename
 
 
 def one_line(exc: BaseException) -> str:
@@ -152,13 +154,17 @@ class Recording:
 
     def __init__(self, path: Path, format: str, profile: str, storage: str | None, stats: dict[str, TopicStats],
                  metadata: dict[str, dict[str, str]], attachments: dict[str, bytes], warnings: list[str],
-                 source: Source):
+                 source: Source, skipped: dict[str, str] | None = None):
+        """`skipped`: topic -> why its messages are not read; each is also a warning naming its topic and type."""
         self.path, self.format, self.profile, self.storage = path, format, profile, storage
-        self.topics = [TopicInfo(name, s.msgtype, s.count, s.first_ns, s.last_ns)
+        skipped = skipped or {}
+        self.topics = [TopicInfo(name, ros2_name(s.msgtype), s.count, s.first_ns, s.last_ns, skipped.get(name))
                        for name, s in sorted(stats.items())]
         self.metadata, self.attachments, self.warnings, self._source = metadata, attachments, warnings, source
         self.start_ns = min((t.first_ns for t in self.topics if t.first_ns is not None), default=None)
         self.end_ns = max((t.last_ns for t in self.topics if t.last_ns is not None), default=None)
+        self.warnings += [f"skipped {t.name} ({t.msgtype}): {t.skipped}; its messages are not read"
+                          for t in self.topics if t.skipped]
         if not any(t.count for t in self.topics):
             self.warnings.append("no messages in this recording")
 
