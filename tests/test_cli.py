@@ -97,6 +97,36 @@ def test_inspect_rejects_non_recordings(tmp_path, content):
     one_line_error(run("inspect", str(bad)), "not_a_log.mcap")
 
 
+@pytest.mark.parametrize("bad_at", ["first", "last"])
+def test_inspect_of_several_files_shows_each_ones_line_or_error(tmp_path, bad_at):
+    from rosbags.rosbag2 import StoragePlugin
+
+    from tests.ros.test_services import write_bag
+
+    good = [str(write_bag(tmp_path / name, StoragePlugin.MCAP)) for name in ("a", "b")]
+    bad = tmp_path / "broken.mcap"
+    bad.write_bytes(b"not a recording")
+    paths = [str(bad), *good] if bad_at == "first" else [*good, str(bad)]
+    res = invoke("inspect", *paths)
+    assert res.returncode == 1
+    lines = res.stdout.splitlines()
+    assert len(lines) == 4 and lines[0].split() == ["recording", "format", "duration", "messages", "scenario"]
+    width = max(map(len, paths))
+    for line, path in zip(lines[1:], paths, strict=True):
+        if path == str(bad):
+            assert line == f"  {path.ljust(width)}  error: not an MCAP file or ROS bag"
+        else:
+            assert line.split() == [path, "ros2-bag/ros2", "0.2", "s", "4", "-"]
+    assert f"workbench inspect: error: {bad}: not an MCAP file or ROS bag" in res.stderr.splitlines()
+    res = invoke("inspect", *paths, "--json")
+    assert res.returncode == 1
+    infos = json.loads(res.stdout)
+    assert [info["path"] for info in infos] == paths
+    assert [info.get("error") for info in infos] == [
+        "not an MCAP file or ROS bag" if p == str(bad) else None for p in paths]
+    assert [info["n_messages"] for info in infos if "error" not in info] == [4, 4]
+
+
 def test_inspect_truncated_reports_what_it_read(make_recording, tmp_path):
     from mcap.writer import Writer
 

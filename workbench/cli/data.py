@@ -153,25 +153,46 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_inspect(args: argparse.Namespace) -> int:
-    """Summarise a recording like `mcap info` / `ros2 bag info`."""
+    """Summarise a recording like `mcap info` / `ros2 bag info`; of several, each one's line or its error, in
+    order, and exit status 1 if any could not be read."""
     from ..ros.inspect import format_inspect, format_summary, inspect_recording
     from ..ros.recording import is_damage
 
-    infos = [inspect_recording(path, verify=args.verify) for path in args.recordings]
+    if len(args.recordings) == 1:  # its error is the command's
+        infos = [inspect_recording(args.recordings[0], verify=args.verify)]
+    else:
+        infos = [_inspect_one(path, args.verify) for path in args.recordings]
     if args.json:
         print(json.dumps(infos[0] if len(infos) == 1 else infos, indent=2, default=str))
     elif len(infos) == 1:
         print(format_inspect(infos[0]))
     else:
         print(format_summary(infos))
-    damaged = False
+    failed = False
     for info in infos:
-        for w in info["warnings"]:
+        if "error" in info:
+            print(f"workbench inspect: error: {info['path']}: {info['error']}", file=sys.stderr)
+            failed = True
+        for w in info.get("warnings", []):
             print(f"workbench inspect: warning: {info['path']}: {w}", file=sys.stderr)
             # A damaged recording is shown as far as it could be read (truncated, chunks lost, a summary that
             # disagrees with the file); the exit status says it is damaged.
-            damaged |= is_damage(w)
-    return 1 if damaged else 0
+            failed |= is_damage(w)
+    return 1 if failed else 0
+
+
+def _inspect_one(path: str, verify: bool) -> dict[str, Any]:
+    """inspect_recording's dict, or {"path", "error"}: the one-line error, without the path it starts with."""
+    from ..files import os_error_text
+    from ..ros.inspect import inspect_recording
+
+    try:
+        return inspect_recording(path, verify=verify)
+    except WorkbenchError as e:
+        text, prefix = str(e), f"{e.path}: "
+        return {"path": path, "error": text[len(prefix):] if e.path is not None and text.startswith(prefix) else text}
+    except OSError as e:  # what the OS refused (a file that cannot be read), as main() words it
+        return {"path": path, "error": os_error_text(e)}
 
 
 def cmd_ingest(args: argparse.Namespace) -> int:

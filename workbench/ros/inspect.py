@@ -128,11 +128,20 @@ def format_inspect(info: dict[str, Any]) -> str:
 
 
 def format_summary(infos: list[dict[str, Any]]) -> str:
-    """One line per recording, for `workbench inspect` over several files."""
+    """One line per recording, for `workbench inspect` over several files; one that could not be read (an entry
+    with an `error`) is its path and the error, in its place."""
     rows = [["recording", "format", "duration", "messages", "scenario"]]
     for info in infos:
+        if "error" in info:
+            rows.append([info["path"], "", "", "", ""])
+            continue
         sim = info["metadata"].get("workbench.simulation", {})
         scene = f"{sim['scenario']} ({sim.get('lighting', '?')})" if "scenario" in sim else "-"
         dur = f"{info['duration_s']:.1f} s" if info["duration_s"] is not None else "-"
         rows.append([info["path"], f"{info['format']}/{info['profile']}", dur, str(info["n_messages"]), scene])
-    return "\n".join(_table(rows, right={2, 3}))
+    width = max(len(row[0]) for row in rows)
+    lines = _table(rows, right={2, 3})
+    for i, info in enumerate(infos, 1):
+        if "error" in info:
+            lines[i] = f"  {info['path'].ljust(width)}  error: {info['error']}"
+    return "\n".join(lines)
