@@ -67,12 +67,12 @@ def from_dict(cls: type[T], data: dict[str, Any], base: T | None = None, where: 
     changes = {}
     for key, value in data.items():
         if key not in known:
-            raise WorkbenchError(f"unknown setting {where}{key!r}; known: {', '.join(known)}", source)
+            raise WorkbenchError(f"unknown setting {where + key!r}; known: {', '.join(known)}", source)
         hint = hints[key]
         current = getattr(current_base, key)
         if dataclasses.is_dataclass(current):
             if not isinstance(value, dict):
-                raise WorkbenchError(f"setting {where}{key!r} must be a table", source)
+                raise WorkbenchError(f"setting {where + key!r} must be a table", source)
             changes[key] = from_dict(type(current), value, current, f"{where}{key}.", source)
         else:
             changes[key] = _coerce(value, hint, f"{where}{key}", source)

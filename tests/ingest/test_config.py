@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from tests.cli_helpers import one_line_error, run
+from workbench.config import load_config
 from workbench.errors import WorkbenchError
 from workbench.ingest import pipeline
 from workbench.ingest.config import IngestConfig, SamplingConfig, TopicMap
@@ -37,6 +38,19 @@ def test_a_bad_setting_is_named_by_its_toml_path(table, message):
     with pytest.raises(WorkbenchError) as info:
         config.validate()
     assert str(info.value) == message
+
+
+@pytest.mark.parametrize("text,message", [
+    ('[topics]\nimage = "/cam"\n', "unknown setting 'topics.image'; known: camera, camera_info, imu, joints, feet, "
+                                    "odometry, tf, tf_static"),
+    ('topics = "/cam"\n', "setting 'topics' must be a table"),
+    ("[topics]\ncamera = 3\n", "setting 'topics.camera' has the wrong type (int)")])
+def test_a_setting_is_named_by_its_whole_toml_path_in_quotes(tmp_path, text, message):
+    toml = tmp_path / "ingest.toml"
+    toml.write_text(text)
+    with pytest.raises(WorkbenchError) as info:
+        load_config(IngestConfig, toml)
+    assert str(info.value) == f"{toml}: {message}"
 
 
 def test_the_defaults_are_valid():

@@ -66,7 +66,7 @@ def test_robot_from_the_topics_file_a_preset_changed(tmp_path):
     ('joints = ["a", "a"]', "robot.joints must name one or more joints, each once"),
     ('joint_fields = ["torque"]', "robot.joint_fields must be one or more of position, velocity, effort"),
     ('feet_type = "LowState"', "robot.feet_type must be a message type"),
-    ('wheels = 4', "unknown setting robot.'wheels'"),
+    ('wheels = 4', "unknown setting 'robot.wheels'"),
     ('joints = "FL_hip_joint"', None),  # a string is not a list of names: refused as a type or as names
 ])
 def test_a_description_no_log_can_be_read_with_is_refused_naming_the_file(tmp_path, table, says):

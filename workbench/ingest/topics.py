@@ -18,8 +18,8 @@ TYPES = {
     "joints": ("sensor_msgs/msg/JointState",),
     "feet": ("spot_msgs/msg/FootStateArray",),  # Spot's; another robot's is its description's feet_type
     "odometry": ("nav_msgs/msg/Odometry",),
-    "tf": ("tf2_msgs/msg/TFMessage",),
-    "tf_static": ("tf2_msgs/msg/TFMessage",),
+    "tf": ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage"),  # tf/tfMessage: ROS1 before tf2 (the same fields)
+    "tf_static": ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage"),
 }
 REQUIRED = ("camera", "camera_info", "joints", "odometry")  # joints: where the robot has joints
 # Optional proprioception: without it the dataset says the feature group is absent (plain spot_ros2 has no IMU,
@@ -80,8 +80,8 @@ def resolve(rec: Recording, overrides: TopicMap, robot: RobotDescription = SPOT)
             if name not in present:
                 raise WorkbenchError(f"topics.{role} is {name}, but the log has no such topic{listing}", rec.path)
             if present[name] not in types:
-                raise WorkbenchError(f"topics.{role} is {name}, a {present[name]}, not the {role} type {types[0]}",
-                                     rec.path)
+                raise WorkbenchError(f"topics.{role} is {name}, a {present[name]}, not a {role} type "
+                                     f"({' or '.join(types)})", rec.path)
             chosen[role] = name
             continue
         chosen[role] = _find(role, types, present, chosen, rec, listing)

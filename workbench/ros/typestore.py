@@ -19,7 +19,8 @@ SPOT_MSGS = {
 # unitree_go (unitree_ros2), for Go2's /lowstate: type -> the .msg file (under msg/).
 UNITREE_GO = {"IMUState": "IMUState", "MotorState": "MotorState", "BmsState": "BmsState", "LowState": "LowState"}
 
-# The ROS1 store that rosbags ships has no tf2_msgs; /tf and /tf_static need it.
+# The ROS1 store that rosbags ships has no tf2_msgs, nor the pre-tf2 tf/tfMessage (the same field); /tf and
+# /tf_static need them.
 _TF_MESSAGE = "geometry_msgs/TransformStamped[] transforms\n"
 
 
@@ -29,8 +30,8 @@ def spot_msg_text(name: str) -> str:
 
 @cache
 def typestore(ros_version: int, spot_msgs: str = "spot_ros") -> Typestore:
-    """The typestore for ROS1 (noetic) or ROS2 (humble), with tf2_msgs, unitree_go and the `spot_msgs` driver's
-    spot_msgs (a key of SPOT_MSGS) registered."""
+    """The typestore for ROS1 (noetic) or ROS2 (humble), with tf2_msgs, tf/tfMessage, unitree_go and the
+    `spot_msgs` driver's spot_msgs (a key of SPOT_MSGS) registered."""
     if ros_version not in (1, 2):
         raise ValueError(f"ros_version must be 1 or 2, not {ros_version}")
     store = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
@@ -39,7 +40,8 @@ def typestore(ros_version: int, spot_msgs: str = "spot_ros") -> Typestore:
         types.update(get_types_from_msg(spot_msg_text(file), f"spot_msgs/msg/{name}"))
     for name, file in UNITREE_GO.items():
         types.update(get_types_from_msg(spot_msg_text(file), f"unitree_go/msg/{name}"))
-    if "tf2_msgs/msg/TFMessage" not in store.fielddefs:
-        types.update(get_types_from_msg(_TF_MESSAGE, "tf2_msgs/msg/TFMessage"))
+    for name in ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage"):
+        if name not in store.fielddefs:
+            types.update(get_types_from_msg(_TF_MESSAGE, name))
     store.register(types)
     return store
