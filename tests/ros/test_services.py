@@ -73,3 +73,17 @@ def test_the_mcap_alone_skips_its_service_channel(tmp_path):
         assert [(t.name, t.skipped) for t in rec.topics] == [("/chatter", None), ("/test_service/_service_event",
                                                                                    "service event schema")]
         assert [m.msg.data for m in rec.messages()] == ["hello 0", "hello 1", "hello 2"]
+
+
+def test_a_definition_that_does_not_match_its_hash_skips_that_channel_only(tmp_path):
+    String = STORE.types["std_msgs/msg/String"]
+    with Writer(tmp_path / "bag", version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
+        good = w.add_connection("/chatter", "std_msgs/msg/String", typestore=STORE)
+        odd = w.add_connection("/odd", "std_msgs/msg/Header", msgdef=STORE.generate_msgdef("std_msgs/msg/Header")[0],
+                               rihs01="RIHS01_" + "0" * 64)
+        w.write(good, T0, STORE.serialize_cdr(String(data="hello"), "std_msgs/msg/String"))
+        w.write(odd, T0 + 1, bytes(12))
+    with open_recording(tmp_path / "bag") as rec:
+        assert [(t.name, t.skipped) for t in rec.topics] == [
+            ("/chatter", None), ("/odd", "its definition does not match its hash")]
+        assert [m.msg.data for m in rec.messages()] == ["hello"]
