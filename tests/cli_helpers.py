@@ -73,14 +73,15 @@ def one_line_error(res: subprocess.CompletedProcess, *fragments: str) -> str:
     return lines[0]
 
 
-def error_with_topics(res: subprocess.CompletedProcess, fragments: list[str], topics: list[str]) -> str:
-    """A missing-topic error: non-zero exit, no traceback, the error's line (at most 300 characters) holding every
-    fragment, then one line `  topics present: ...` holding every topic; returns the error's line."""
+def error_with_topics(res: subprocess.CompletedProcess, fragments: list[str], topics: list[str],
+                      max_len: int | None = 300) -> str:
+    """A missing-topic error: non-zero exit, no traceback, the error's line (at most `max_len` characters) holding
+    every fragment, then one line `  topics present: ...` holding every topic; returns the error's line."""
     assert res.returncode != 0, res.stdout + res.stderr
     assert "Traceback" not in res.stderr, res.stderr
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert len(lines) == 2 and lines[1].startswith("  topics present: "), res.stderr
-    assert len(lines[0]) <= 300, lines[0]
+    assert max_len is None or len(lines[0]) <= max_len, lines[0]
     for frag in fragments:
         assert frag in lines[0], lines[0]
     for topic in topics:

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from tests import test_executors
-from tests.cli_helpers import one_line_error, run
+from tests.cli_helpers import error_with_topics, one_line_error, run
 from tests.test_executors import square
 from workbench.executors import TaskFailed
 
@@ -176,7 +176,7 @@ def test_a_recording_failing_mid_fleet_keeps_the_others_and_resume_completes(clu
     out = tmp_path / "ds"
     args = ["ingest", *copies, "--terrain", "concrete", "--out", out, "--executor", "ray", "--address", address,
             "--quiet"]
-    one_line_error(run(*args), str(copies[1]), "the 2 other shards are kept in", "--resume")
+    error_with_topics(run(*args), [str(copies[1]), "the 2 other shards are kept in", "--resume"], [], None)
     building = tmp_path / ".ds.incomplete"
     assert not out.exists()
     assert sorted(p.name for p in (building / "shards").iterdir()) == ["00000", "00002"]

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.cli_helpers import one_line_error, run
+from tests.cli_helpers import error_with_topics, one_line_error, run
 from workbench.cli import main
 from workbench.datasets import load
 
@@ -39,7 +39,8 @@ def test_a_failed_recording_keeps_the_others_shards_and_resume_completes_them(fl
     broken.write_bytes(recs[1].read_bytes()[:2000])  # cut inside the first chunk: nothing of it is readable
     out = tmp_path / "ds"
     args = ["ingest", recs[0], broken, recs[2], "--terrain", "concrete", "--out", out, "--jobs", "2", "--quiet"]
-    line = one_line_error(run(*args), str(broken), "the 2 other shards are kept in", "--resume")
+    # The failure's own line with what was kept (a long path: no length limit), the topics it has on the next.
+    line = error_with_topics(run(*args), [str(broken), "the 2 other shards are kept in", "--resume"], [], None)
     assert str(recs[1]) not in line and not out.exists()
     building = tmp_path / ".ds.incomplete"
     assert sorted(p.name for p in (building / "shards").iterdir()) == ["00000", "00002"]

@@ -224,8 +224,8 @@ def _bad_case(name: str, tmp: Path, src: Path, work: Path, make_recording):
         return [p], ["no_imu_joints.mcap", "no joints (", "optional imu ("]
     if name == "no-imu-unusable-joints":  # a joints topic without the 12 leg joints is no proprioception either
         p = lt.chain(lt.drop_topic(lt.IMU), lt.prefix_joint_names("arm_"))(src, tmp / "no_imu_arm.mcap")
-        return [p], ["no_imu_arm.mcap", "/joint_states has none of the 12 joints of spot", "it names arm_front_left_hip_x",
-                     "--robot"]
+        return [p], ["no_imu_arm.mcap", "/joint_states has none of the 12 joints of spot",
+                     "it names arm_front_left_hip_x", "--robot"]
     if name == "no-imu-no-odometry":  # every missing role in the one line, not one per run
         p = lt.drop_topic(lt.IMU, lt.ODOM)(src, tmp / "no_imu_odom.mcap")
         return [p], ["no_imu_odom.mcap", "optional imu (", "odometry ("]

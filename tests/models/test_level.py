@@ -23,6 +23,7 @@ def test_the_mean_utility_lands_on_the_target_and_the_order_stays(target):
     before = model.utility_vis(phi.reshape(-1, 8))
     shift = anchor_level(model, phi, views, target)
     after = model.utility_vis(phi.reshape(-1, 8))
-    assert after[views.reshape(-1)].mean() == pytest.approx(target, rel=1e-5)
+    per_sample = (after.reshape(50, 3) * views).sum(1) / views.sum(1)  # as embed_views averages a sample's views
+    assert per_sample.mean() == pytest.approx(target, rel=1e-5)
     assert np.array_equal(np.argsort(before, kind="stable"), np.argsort(after, kind="stable"))
     assert (shift < 0) == (target > before[views.reshape(-1)].mean())

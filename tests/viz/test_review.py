@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from tests.cli_helpers import one_line_error, run
+from tests.cli_helpers import error_with_topics, one_line_error, run
 from workbench.cli import main
 from workbench.ros.reader import open_recording
 from workbench.viz.review import ReviewConfig, review_recording
@@ -167,5 +167,5 @@ def test_a_recording_without_a_camera_topic_gets_one_line(walk, trained_model, t
 
     src = lt.drop_topic(lt.CAMERA)(walk, tmp_path / "nocam.mcap")
     res = run("review", src, "--model", trained_model, "--out", tmp_path / "r.rrd")  # as a user runs it
-    one_line_error(res, "camera")
+    error_with_topics(res, ["nocam.mcap", "no camera (CompressedImage or Image) topic"], ["/joint_states", "/odom"])
     assert not (tmp_path / "r.rrd").exists() and not list(tmp_path.glob(".*.partial*"))

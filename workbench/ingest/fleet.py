@@ -64,7 +64,9 @@ class IngestFailed(WorkbenchError):
         more = f" (and {len(failures) - 1} more recordings failed, listed above)" if len(failures) > 1 else ""
         keep = (f"; the {kept} other shards are kept in {building}: fix or drop the failed recordings and rerun "
                 "with --resume") if kept else ""
-        super().__init__(f"{failures[0]}{more}{keep}")
+        # The first failure's own line, then what the command kept; what follows it (the topics present) after.
+        first, _, rest = failures[0].partition("\n")
+        super().__init__(f"{first}{more}{keep}" + (f"\n{rest}" if rest else ""))
 
 
 def ingest(paths: Sequence[str | Path], out: str | Path, config: IngestConfig, labels: Labels,
