@@ -59,5 +59,7 @@ def test_balanced_rank_pairs_touch_a_small_label():
 
 
 def test_an_unknown_balance_is_refused():
+    from workbench.adapt.pipeline import AdaptConfig
+
     with pytest.raises(WorkbenchError, match="balance must be one of clusters, none"):
-        TrainConfig(balance="labels")
+        AdaptConfig(balance="labels")

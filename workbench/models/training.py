@@ -13,9 +13,7 @@ import torch
 from torch import nn
 
 from .. import __version__
-from ..adapt.choices import BALANCE
 from ..datasets.patch_store import Patches
-from ..errors import WorkbenchError
 from . import metrics as M
 from .level import anchor_level
 from .meta import Metrics, ModelMeta, TrainingRecord
@@ -48,11 +46,8 @@ class TrainConfig:
     # How triplet anchors and ranking pairs are drawn: "none", uniformly over samples (the paper), or "clusters",
     # each label (every terrain, and every cluster adaptation extrapolated, as its own) equally often, so that a
     # cluster of a few metres among hundreds of known samples is heard (a deviation: `adapt --balance`).
+    # (`AdaptConfig` checks the value a user gives: workbench.adapt.choices.BALANCE.)
     balance: str = "none"
-
-    def __post_init__(self) -> None:
-        if self.balance not in BALANCE:
-            raise WorkbenchError(f"balance must be one of {', '.join(BALANCE)}, not {self.balance!r}")
 
 
 
