@@ -290,5 +290,14 @@ def _rehash(dataset: Path, changed: Path) -> None:
             if ref["path"] == rel:
                 ref["info_sha256"] = hashlib.sha256(shard_info.read_bytes()).hexdigest()
         (dataset / "info.json").write_text(json.dumps(top, indent=1, sort_keys=True) + "\n")
+        for folder in (shard_info.parent, dataset):  # and the sidecars that hash each info.json
+            _resign(folder)
     except (ValueError, KeyError, TypeError, StopIteration, AttributeError, OSError):
         pass  # the mutation broke what the rehash reads: the case runs as it is
+
+
+def _resign(folder: Path) -> None:
+    """An `info.sha256` beside an info.json made to agree with it (`sha256sum -c` format), where there is one."""
+    side = folder / "info.sha256"
+    if side.is_file():
+        side.write_text(f"{hashlib.sha256((folder / 'info.json').read_bytes()).hexdigest()}  info.json\n")

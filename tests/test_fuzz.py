@@ -148,3 +148,9 @@ def test_a_db3_message_stored_as_a_number_is_a_one_line_error(tmp_path):
             list(rec.messages())
     assert re.fullmatch(rf"{re.escape(str(bag))}: cannot read messages: a message on /\S+ at \d+ ns is stored as int, "
                         "not bytes", str(info.value)), str(info.value)
+
+
+def test_a_patch_scale_too_large_for_a_float_is_a_one_line_error(seeds, tmp_path):
+    """JSON allows integers of any size: a px_per_m of 10**400 was an OverflowError (found: dataset case 7132)."""
+    outcome, detail = fuzz.run_case("dataset", 0, 7132, seeds, tmp_path / "c")
+    assert outcome == "error" and detail.endswith("bad patch geometry 64 px at inf px/m"), detail

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -156,8 +157,12 @@ class DatasetInfo:
         if not all(_is_count(n) for n in per_terrain.values()):
             raise WorkbenchError("per_terrain counts must be non-negative integers", path)
         size_px, px_per_m = v.key(patch, "size_px", int, "patch."), v.key(patch, "px_per_m", (int, float), "patch.")
-        if size_px < 1 or not px_per_m > 0:
-            raise WorkbenchError(f"bad patch geometry {size_px} px at {px_per_m} px/m", path)
+        try:
+            px_per_m = float(px_per_m)  # an integer too large for a float (JSON allows it) is no geometry either
+        except OverflowError:
+            px_per_m = math.inf
+        if size_px < 1 or not 0 < px_per_m < math.inf:
+            raise WorkbenchError(f"bad patch geometry {size_px} px at {px_per_m:g} px/m", path)
         n_samples, n_views = v.key(data, "n_samples", int), v.key(data, "n_views", int)
         if n_samples < 0 or n_views < 1:
             raise WorkbenchError(f"bad sizes: n_samples {n_samples}, n_views {n_views}", path)
@@ -167,7 +172,7 @@ class DatasetInfo:
             tool=v.key(data, "tool", dict),
             n_samples=n_samples,
             n_views=n_views,
-            patch=PatchInfo(size_px=size_px, px_per_m=float(px_per_m)),
+            patch=PatchInfo(size_px=size_px, px_per_m=px_per_m),
             features=FeatureInfo(names=list(names), groups=dict(groups)),
             config=v.key(data, "config", dict),
             per_terrain={str(k): int(n) for k, n in per_terrain.items()},
