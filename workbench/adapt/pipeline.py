@@ -86,7 +86,6 @@ class AdaptConfig:
         if self.novel_split not in NOVEL_SPLITS:
             raise WorkbenchError(f"novel_split must be one of {', '.join(NOVEL_SPLITS)}, not {self.novel_split!r}")
 
-
     @property
     def guard(self) -> bool:
         """Whether the feature guard takes part: the paper's rule is μ alone, whatever `feature_guard` says."""
