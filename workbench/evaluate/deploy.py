@@ -62,7 +62,7 @@ def off_route_walk(terrain: str, lighting: str, seed: int, out: Path, *, seconds
     cfg = SimConfig.for_profile(terrain, profile, seed=seed, lighting=lighting)
     slowest = cfg.robot.speed_min
     # Long enough at the slowest walking speed, with the speed profile's 1 s start from rest.
-    need = seconds if seconds is not None else 1.5 + (metres or 0.0) / (0.3 * slowest + 0.7 * slowest)
+    need = seconds if seconds is not None else 1.5 + (metres or 0.0) / slowest
     planned = plan(replace(cfg, duration=float(need) + 2.0))
     traj = robot.stand_first(robot.until(planned.trajectory, seconds=seconds, metres=metres), standstill_s,
                              planned.config.robot)

@@ -24,6 +24,11 @@ ROW_NAMES = {**METHOD_NAMES, **ROUNDS, **ABLATIONS, CROSS_WORLD: "PATERN⁺ adap
 def round_row(k: int) -> str:
     """The row of adaptation round k (1: PATERN⁺ itself)."""
     return "patern+" if k == 1 else f"patern+/round={k}"
+
+
+def round_of(row: str) -> int:
+    """The adaptation round a PATERN⁺ row stands for: k for `patern+/round=k`, else 1."""
+    return int(row.split("=")[1]) if row in ROUNDS else 1
 # `evaluate --cost-backend`: the learned methods' cost maps from the model in torch, or from its exported ONNX graph.
 COST_BACKENDS = ("torch", "onnx")
 DEGENERATE_SPREAD = 0.02  # a cost model whose per-terrain mean costs span less than this is a constant

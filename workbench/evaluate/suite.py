@@ -33,7 +33,7 @@ from ..sim.scenarios import scenario
 from ..sim.simulate import SimConfig, simulate
 from .closed_loop import LoopConfig
 from .deploy import deploy, off_route_walk
-from .names import ABLATIONS, DEGENERATE_SPREAD, ROUNDS, SUPPLEMENT, round_row
+from .names import ABLATIONS, DEGENERATE_SPREAD, ROUNDS, SUPPLEMENT, round_of, round_row
 from .worlds import ENV_SCENARIOS, EvalWorld, robot_profile
 
 
@@ -168,7 +168,7 @@ class Suite:
     def _adapted(self, name: str, method: str, world: EvalWorld) -> PaternModel:
         settings, no_jitter = ABLATION_SETTINGS[method]
         deployments = self._deployments(world)
-        k = int(method.split("=")[1]) if method in ROUNDS else 1
+        k = round_of(method)
         for r in range(1, k):  # each earlier round's PATERN⁺ deployed, its runs recorded and aggregated
             deployments += self._deployments(world, round_row(r))
         if k > 1 and not self._still_novel(round_row(k - 1), world, deployments[-self.cfg.deployments:]):
@@ -299,7 +299,7 @@ class Suite:
 
     def _deployment(self, world: EvalWorld, j: int, driver: str = "patern-") -> dict:
         env = list(ENV_SCENARIOS).index(world.key)
-        k = 0 if driver == "patern-" else (int(driver.split("=")[1]) if driver in ROUNDS else 1)
+        k = 0 if driver == "patern-" else round_of(driver)
         seed = int(np.random.SeedSequence([self.cfg.seed, 7919, env, j] + ([k] if k else [])).generate_state(1)[0])
         tag = f"-round{k}" if k else ""
         rec = self.work / "deployments" / f"env{world.key}-world{world.world_seed}{tag}-{j}.mcap"
