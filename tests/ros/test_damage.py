@@ -8,19 +8,14 @@ import shutil
 from pathlib import Path
 
 import pytest
-from mcap.writer import CompressionType
-from mcap.writer import Writer as McapWriter
 from ruamel.yaml import YAML
 
 from workbench.errors import WorkbenchError
 from workbench.ros import mcap_reader
-from workbench.ros.build import build, stamp
 from workbench.ros.reader import TopicStats, open_recording
-from workbench.ros.typestore import typestore
 from workbench.ros.writer import sidecar_path
 
 from .test_reader import (
-    T0,
     expected_topics,
     recordings,  # noqa: F401  (the fixture)
     write_chunky_mcap,
@@ -82,29 +77,6 @@ def test_a_bug_in_bag_deserialization_propagates_from_messages(recordings, monke
     with open_recording(recordings[fmt]) as rec:
         with pytest.raises(TypeError, match="a bug in the reading code"):
             list(rec.messages())
-
-
-# A ros2msg field name that is not an identifier: mcap_ros2's parser raises NameError for it, which is the data's
-# fault here, not the code's.
-@pytest.mark.parametrize("schema_text", ["float64 1x\n", "string<=3x name\n", "int32 A=one\n", "pkg/msg/Nope x\n"])
-def test_a_damaged_message_definition_is_a_one_line_error(tmp_path, schema_text):
-    path = tmp_path / "bad_schema.mcap"
-    store = typestore(2)
-    with open(path, "wb") as f:
-        writer = McapWriter(f, compression=CompressionType.NONE)
-        writer.start(profile="ros2", library="test")
-        schema = writer.register_schema("sensor_msgs/msg/Imu", "ros2msg", schema_text.encode())
-        channel = writer.register_channel("/imu", "cdr", schema)
-        msg = build(store, "sensor_msgs/msg/Imu", {"header": {"stamp": stamp(T0)}})
-        writer.add_message(channel, log_time=T0, publish_time=T0, data=bytes(store.serialize_cdr(msg, msg.__msgtype__)))
-        writer.finish()
-    with open_recording(path) as rec:
-        assert rec.topics[0].count == 1
-        with pytest.raises(WorkbenchError, match="cannot read messages") as info:
-            list(rec.messages())
-    # the error names the topic and its type
-    assert str(info.value).startswith(f"{path}: cannot read messages on /imu (sensor_msgs/msg/Imu): its definition "
-                                      "does not parse: ") and "\n" not in str(info.value)
 
 
 def _edit_metadata(folder: Path, change) -> None:

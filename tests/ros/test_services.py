@@ -8,6 +8,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -87,3 +89,37 @@ def test_a_definition_that_does_not_match_its_hash_skips_that_channel_only(tmp_p
         assert [(t.name, t.skipped) for t in rec.topics] == [
             ("/chatter", None), ("/odd", "its definition does not match its hash")]
         assert [m.msg.data for m in rec.messages()] == ["hello"]
+
+
+# A ros2msg field name that is not an identifier: mcap_ros2's parser raises NameError for it, which is the data's
+# fault here, not the code's; the others are a bad string bound, a bad constant, a type nobody defines.
+@pytest.mark.parametrize("schema_text", ["float64 1x\n", "string<=3x name\n", "int32 A=one\n", "pkg/msg/Nope x\n"])
+@pytest.mark.parametrize("whole", [True, False], ids=["indexed", "scanned"])
+def test_a_standalone_mcap_skips_a_channel_whose_definition_does_not_parse(tmp_path, schema_text, whole):
+    """One `.mcap` file, not a bag folder: the broken channel is listed with the reason at open (from the summary,
+    or from a pass over the records of a file cut short), and the other channel is read."""
+    path = tmp_path / "bad_schema.mcap"
+    String = STORE.types["std_msgs/msg/String"]
+    with open(path, "wb") as f:
+        writer = McapWriter(f, compression=CompressionType.NONE)
+        writer.start(profile="ros2", library="test")
+        bad = writer.register_channel("/imu", "cdr", writer.register_schema("sensor_msgs/msg/Imu", "ros2msg",
+                                                                             schema_text.encode()))
+        good = writer.register_channel("/chatter", "cdr", writer.register_schema(
+            "std_msgs/msg/String", "ros2msg", STORE.generate_msgdef("std_msgs/msg/String")[0].encode()))
+        writer.add_message(bad, log_time=T0, publish_time=T0, data=bytes(48))
+        for i in range(3):
+            data = bytes(STORE.serialize_cdr(String(data=f"hello {i}"), "std_msgs/msg/String"))
+            writer.add_message(good, log_time=T0 + i * 100_000_000, publish_time=T0, data=data)
+        writer.finish()
+    if not whole:  # its summary and end magic cut off: opening scans the records
+        path.write_bytes(path.read_bytes()[:-200])
+    with open_recording(path) as rec:
+        assert [(t.name, t.count) for t in rec.topics] == [("/chatter", 3), ("/imu", 1)]
+        why = next(t.skipped for t in rec.topics if t.name == "/imu")
+        assert why is not None and why.startswith("its definition does not parse (") and "\n" not in why
+        assert next(t.skipped for t in rec.topics if t.name == "/chatter") is None
+        assert [(m.topic, m.msg.data) for m in rec.messages()] == [("/chatter", f"hello {i}") for i in range(3)]
+        assert f"skipped /imu (sensor_msgs/msg/Imu): {why}; its messages are not read" in rec.warnings
+    info = inspect_recording(path)
+    assert [(t["name"], t["count"], t["skipped"]) for t in info["topics"]] == [("/chatter", 3, None), ("/imu", 1, why)]

@@ -2,7 +2,8 @@
 definition up front and fails the whole recording for one it cannot parse, and rosbag2 stores a service's `.srv`
 text (request `---` response) as the definition of its `/…/_service_event` channels. Here a connection whose
 definition is a service's or an action's, or does not parse, or does not match its hash, is set aside with the
-reason (`skipped`); the others are read as AnyReader reads them."""
+reason (`skipped`); the others are read as AnyReader reads them. A connection without a definition is set aside
+by its type's name alone (`pkg/srv/...`, `pkg/action/...`)."""
 
 from __future__ import annotations
 
@@ -44,9 +45,13 @@ class Reader(AnyReader):
         types: Typesdict = {}
         self.skipped, kept = [], []
         described = [c for c in connections if c.msgdef.format != MessageDefinitionFormat.NONE]
-        for conn in described:
+        for conn in connections:
+            # by its type alone where it has no definition: rosbag2's sqlite3 storage files a service's `.srv`
+            # under the service's name (test_msgs/srv/BasicTypes), so its `_Event` channels have none
             if (kind := schema_kind(conn.msgtype, conn.msgdef.data)) is not None:
                 self.skipped.append((conn, kind))
+                continue
+            if conn.msgdef.format == MessageDefinitionFormat.NONE:
                 continue
             try:
                 types.update(_parse(conn))

@@ -122,13 +122,19 @@ class _Contents(NamedTuple):
     skipped: dict[str, str]  # topic -> why its messages are not read (a service's schema)
 
 
-def _skipped(channels: Iterable[Channel], schemas: dict[int, Schema]) -> dict[str, str]:
-    """The topics whose schema is a service's or an action's, which no decoder reads, and why."""
+def _skipped(source: _McapSource, channels: Iterable[Channel], schemas: dict[int, Schema]) -> dict[str, str]:
+    """The topics whose messages no decoder reads, and why: a service's or an action's schema, or one that does
+    not parse, found at open as a bag folder's are (parsed, not yet compiled: `inspect` stays fast)."""
     out = {}
     for ch in channels:
-        if (schema := schemas.get(ch.schema_id)) is not None and \
-                (kind := schema_kind(schema.name, schema.data.decode(errors="replace"))) is not None:
+        schema = schemas.get(ch.schema_id)
+        if schema is not None and (kind := schema_kind(schema.name, schema.data.decode(errors="replace"))) is not None:
             out[ch.topic] = kind
+            continue
+        try:
+            source.check(schema, ch)
+        except SCHEMA_ERRORS as exc:  # a damaged message definition: this channel's messages alone are lost
+            out[ch.topic] = f"its definition does not parse ({one_line(exc)})"
     return out
 
 
@@ -194,7 +200,7 @@ def _indexed(path: Path, f: IO[bytes], size: int, warnings: list[str], verify: b
                      {m.name: dict(m.metadata) for m in reader.iter_metadata()},
                      {a.name: bytes(a.data) for a in reader.iter_attachments()},
                      {c.message_encoding for c in summary.channels.values()}, source,
-                     _skipped(summary.channels.values(), summary.schemas))
+                     _skipped(source, summary.channels.values(), summary.schemas))
 
 
 def _scan(path: Path, size: int, warnings: list[str]) -> _Contents:
@@ -233,10 +239,10 @@ def _scan(path: Path, size: int, warnings: list[str]) -> _Contents:
                         "messages before it, the rest is lost" if whole else
                         f"truncated: recovered {n} messages from the first {stream.good_bytes} of {size} "
                         "bytes; the rest is lost")
+    source = _McapSource(path, streamed=True, in_order=in_order)
     return _Contents(header, stats, {topic: np.array(t, np.int64) for topic, t in times.items()}, metadata,
                      attachments, {c.message_encoding for c in stream.channels.values()},
-                     _McapSource(path, streamed=True, in_order=in_order),
-                     _skipped(stream.channels.values(), stream.schemas))
+                     source, _skipped(source, stream.channels.values(), stream.schemas))
 
 
 def _no_header(path: Path) -> str:
@@ -328,12 +334,17 @@ class _McapSource:
         if text not in self.warnings:
             self.warnings.append(text)
 
+    def check(self, schema: Schema | None, channel: Channel) -> None:
+        """Raise SCHEMA_ERRORS where `channel`'s definition does not parse; the decoder is made when first used."""
+        for factory in self.factories:
+            factory.check(channel.message_encoding, schema)
+
     def _decoder(self, schema: Schema | None, channel: Channel) -> Callable[[bytes], Any]:
         if (decoder := self.decoders.get(channel.id)) is None:
             try:
                 decoder = next((d for factory in self.factories
                                 if (d := factory.decoder_for(channel.message_encoding, schema)) is not None), None)
-            except SCHEMA_ERRORS as exc:  # a damaged message definition
+            except SCHEMA_ERRORS as exc:  # a damaged message definition that parses (opening skips the others)
                 raise WorkbenchError(f"cannot read messages on {channel.topic} ({_type_of(schema)}): its definition "
                                      f"does not parse: {one_line(exc)}", self.path) from exc
             if decoder is None:

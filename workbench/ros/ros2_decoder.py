@@ -35,6 +35,10 @@ class Ros2CdrDecoderFactory:
     def __init__(self) -> None:
         self._check = Ros2DecoderFactory()
 
+    def check(self, message_encoding: str, schema: Schema | None) -> None:
+        """Raise for a definition that does not parse (ROS2's grammar; kept, and used by decoder_for)."""
+        self._check.decoder_for(message_encoding, schema)
+
     def decoder_for(self, message_encoding: str, schema: Schema | None) -> Callable[[bytes], Any] | None:
         if message_encoding != "cdr" or schema is None or schema.encoding != "ros2msg":
             return None
