@@ -1,7 +1,7 @@
 """Other robots end to end: a Unitree Go2 and a Clearpath Jackal recorded by the simulator (`--profile`), ingested
 with their robot description (`--robot`), trained, adapted (pebble pavement → concrete, bushes → marble rocks, mud
 → no match), reviewed and evaluated in one environment; and every command that loads a model with a dataset
-refusing another robot's in one line."""
+refusing another robot's in one line (train, adapt, review, evaluate, label)."""
 
 from __future__ import annotations
 
@@ -134,8 +134,13 @@ def test_a_model_refuses_another_robots_data_in_every_command(robot_run, tmp_pat
     one_line_error(invoke("review", data[0], "--model", model, "--out", tmp_path / "r.rrd"), *both)
     one_line_error(invoke("evaluate", "--env", "2", "--quick", "--model", model, "--known", *data,
                           "--work", tmp_path / "work"), *both[1:])
+    # label: the PATERN⁺'s novel sources given as another robot's datasets; the adaptation it re-runs refuses the
+    # first, naming the base model it re-adapts
+    cluster = next(c["name"] for c in go2["report"]["clusters"] if c["decision"] == "no_match")
+    one_line_error(invoke("label", go2["plus"], "--cluster", cluster, "--as", "concrete", "--novel", *data,
+                          "--out", tmp_path / "labeled"), *both)
     # train: datasets of two robots cannot be one training set, named both
     prefs = go2["root"] / "prefs.toml"
     one_line_error(invoke("train", go2["known"][0], *data[1:], "--preferences", prefs, "--out", tmp_path / "m"),
                    str(go2["known"][0]), str(data[1]), "cannot combine")
-    assert not (tmp_path / "plus").exists() and not (tmp_path / "r.rrd").exists() and not (tmp_path / "m").exists()
+    assert not [p for p in ("plus", "r.rrd", "m", "labeled") if (tmp_path / p).exists()]
