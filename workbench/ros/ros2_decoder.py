@@ -2,8 +2,8 @@
 schemas: about twice as fast as mcap_ros2's dynamic decoder on Spot's 200 Hz IMU and foot states, which made
 decoding half of an ingest (bench/ingest.py). Messages are rosbags dataclasses, as a bag's are. Each definition is
 first parsed by mcap_ros2 (ROS2's own rosidl parser, vendored), which refuses what rosbags' laxer grammar takes (a
-constant `int32 A=one`): a damaged definition is an error before any message, as it was; one that ROS2 takes and
-rosbags does not is decoded by mcap_ros2."""
+constant `int32 A=one`): a damaged definition is found by `check` when the file is opened (its channel is then
+skipped, the others read), before any message; one that ROS2 takes and rosbags does not is decoded by mcap_ros2."""
 
 from __future__ import annotations
 
