@@ -5,13 +5,13 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/demo
 
-.PHONY: setup demo screenshot test test-narrow-simd test-fast lint bench recordings clean
+.PHONY: setup demo screenshot docs test test-narrow-simd test-fast lint bench recordings clean
 
 setup: $(STAMP)
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e '.[test]'
+	$(BIN)/pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e '.[test,docs]'
 	# Bytecode for the whole environment, on every core (pip's own pass runs on one): where PYTHONDONTWRITEBYTECODE
 	# is set (as on CI's machines) no import writes any, and every command's interpreter compiled torch anew
 	# (`import torch` 7.7 s against 3.6 s). A file for another Python (torch ships one for 3.12) fails to compile
@@ -29,9 +29,16 @@ SHOTS ?= $(OUT)/screenshots
 screenshot: $(STAMP)
 	$(BIN)/python scripts/screenshot.py $(RRD) --out $(SHOTS)
 
-# CI's command: lint and types first (seconds), then every test, then the determinism and regression pins again
-# with SIMD narrowed.
-test: lint
+# The documentation site, offline, into site/ (open site/index.html): the generated reference pages first (the
+# parser's options, the configuration dataclasses' settings), then mkdocs with --strict, so that a broken link, a
+# page left out of the navigation or an API name that does not resolve fails the build. ~15 s.
+docs: $(STAMP)
+	$(BIN)/python scripts/gen_reference.py
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
+# CI's command: lint and types first (seconds), then the docs, then every test, then the determinism and
+# regression pins again with SIMD narrowed.
+test: lint docs
 	$(BIN)/python -m pytest -q --durations=15 -n 2 --dist loadfile --no-loadscope-reorder
 	$(MAKE) --no-print-directory test-narrow-simd
 
@@ -70,4 +77,4 @@ recordings: $(STAMP)
 	$(BIN)/python recordings/regenerate.py
 
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) out site
