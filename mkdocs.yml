@@ -38,6 +38,7 @@ plugins:
             show_signature_annotations: true
             separate_signature: true
             members_order: source
+            show_if_no_docstring: true
             filters: ["!^_"]
 markdown_extensions:
   - tables
@@ -79,6 +80,19 @@ nav:
       - Sample recordings: recordings.md
   - Python API:
       - api/index.md
+      - workbench: api/workbench.md
+      - ros: api/ros.md
+      - sim: api/sim.md
+      - ingest: api/ingest.md
+      - datasets: api/datasets.md
+      - models: api/models.md
+      - adapt: api/adapt.md
+      - plan: api/plan.md
+      - evaluate: api/evaluate.md
+      - export: api/export.md
+      - viz: api/viz.md
+      - executors: api/executors.md
+      - cli: api/cli.md
   - Design:
       - Layout: design/layout.md
       - Deviations from the paper: design/deviations.md

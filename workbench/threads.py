@@ -20,5 +20,6 @@ RUNTIME = {
 
 
 def configure_runtime() -> None:
+    """Set torch's CPU runtime (a fixed, sleeping thread team) before torch loads; `import workbench` calls it."""
     for key, value in RUNTIME.items():
         os.environ.setdefault(key, value)

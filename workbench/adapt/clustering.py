@@ -16,6 +16,8 @@ from sklearn.metrics import silhouette_score
 
 @dataclass(frozen=True)
 class ClusterConfig:
+    """How the novel samples are clustered in Φ_pro."""
+
     max_k: int = 8  # most clusters tried (k-means, k = 2..max_k, best silhouette, as STERLING)
     min_silhouette: float = 0.5  # below this, the novel samples are taken as one cluster
     min_size: int = 5  # smaller clusters are noise...

@@ -22,6 +22,8 @@ from .report import AdaptReport
 
 @dataclass
 class Labeled:
+    """An operator's label applied: the new model and its report."""
+
     model: PaternModel  # the new PATERN⁺
     report: AdaptReport  # of the re-run
     before: ClusterReport  # the cluster as the given model had it
@@ -152,6 +154,7 @@ def _check_same_clusters(ad: Adaptation, clusters: list[ClusterReport], sources:
 
 
 def format_label(result: Labeled) -> str:
+    """The result of `label` as `workbench label` prints it."""
     b, a = result.before, result.after
     ranges = ", ".join(f"{Path(t.source).name} {t.start_s:.1f}-{t.end_s:.1f} s" for t in b.time_ranges[:3])
     ranking = result.model.preferences

@@ -15,6 +15,8 @@ from ..models.model import PaternModel
 
 @dataclass(frozen=True)
 class NoveltyConfig:
+    """How novelty is scored and its threshold τ calibrated on the known data."""
+
     quantile: float = 0.99  # thresholds: this quantile of the known validation samples' scores...
     factor: float = 1.5  # ...times this margin, so that a fresh log of a known terrain stays below them
     smooth: int = 7  # scores are medians over this many consecutive samples of a source (~0.7 m of path)

@@ -44,6 +44,8 @@ from .sources import load_novel
 
 @dataclass(frozen=True)
 class AdaptConfig:
+    """PATERN⁺'s adaptation settings: the thresholds, the rule and the workbench's deviations."""
+
     mu: float = 1.0  # extrapolation threshold in Φ_pro: the triplet margin (the paper)
     seed: int = 0  # clustering and retraining
     novelty: N.NoveltyConfig = field(default_factory=N.NoveltyConfig)
@@ -96,11 +98,26 @@ def adapt(model_path: str, known: list[str], sources: list[str], cfg: AdaptConfi
           log: Callable[[str], None] | None = None, retrain: bool = True, heldout: list[str] | None = None,
           truth: Preferences | None = None, answers: list[OperatorAnswer] | None = None,
           digests: list[str] | None = None) -> tuple[PaternModel | None, AdaptReport]:
-    """(PATERN⁺, or None when nothing is novel or nothing could be extrapolated, the report).
-    `retrain=False` stops after the decisions (a dry run). `heldout`: labeled datasets adaptation never sees, on
-    which both models are measured by the `truth` ranking (out-of-sample metrics). `answers`: an operator's, which
-    replace the decisions for their clusters (`workbench label`). `digests`: the novel sources' sha256 as a model
-    recorded them; a source of other bytes is refused."""
+    """Adapt a model to new, unlabeled data (PATERN⁺), as `workbench adapt` does.
+
+    Args:
+        model_path: the PATERN⁻ model folder.
+        known: the labeled datasets the model was trained on.
+        sources: the new data: datasets or recordings (ingested on the fly).
+        cfg: the adaptation settings (`AdaptConfig()`: the workbench's defaults).
+        log: called with each line of progress.
+        retrain: False stops after the decisions (a dry run).
+        heldout: labeled datasets adaptation never sees, on which both models are measured by `truth`.
+        truth: the true ranking of the held-out terrains (out-of-sample metrics).
+        answers: an operator's, replacing the decisions for their clusters (`workbench label`).
+        digests: the novel sources' sha256 as a model recorded them; a source of other bytes is refused.
+
+    Returns:
+        (PATERN⁺, or None when nothing is novel or nothing could be extrapolated; the report).
+
+    Raises:
+        WorkbenchError: for data the model cannot read, or settings no adaptation can run with.
+    """
     if not cfg.mu > 0:
         raise WorkbenchError(f"the extrapolation threshold mu must be positive, not {cfg.mu}")
     if heldout and truth is None:

@@ -22,6 +22,8 @@ class SourceNovelty:
 
 @dataclass
 class AdaptReport:
+    """What adaptation decided and measured (`adapt --report`'s JSON)."""
+
     model: str  # the base model's folder
     known: list[str]
     novel: list[str]
@@ -52,6 +54,7 @@ class AdaptReport:
 
 
 def format_report(report: AdaptReport) -> str:
+    """The report as `workbench adapt` prints it: the novelty, the cluster table, the retraining, the metrics."""
     guard = "on" if report.feature_guard else "off"
     lines = [f"{report.n_flagged} of {report.n_novel_samples} samples are visually novel "
              f"(rule {report.rule}, feature guard {guard})"]

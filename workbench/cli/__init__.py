@@ -13,8 +13,11 @@ from ..errors import WorkbenchError
 from ..files import os_error_text
 from . import data, evaluate, export, learn, review
 
+__all__ = ["build_parser", "main"]
+
 
 def build_parser() -> argparse.ArgumentParser:
+    """The `workbench` command's parser, every subcommand with its options (the CLI reference is made from it)."""
     p = argparse.ArgumentParser(
         prog="workbench",
         description="Offline, log-driven workbench for preference-aligned terrain navigation on legged robots.")
@@ -37,6 +40,15 @@ def _terminate(signum: int, frame: object) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the `workbench` command.
+
+    Args:
+        argv: the arguments after `workbench`; None: the process's own.
+
+    Returns:
+        The exit status: 0 done, 1 a user's mistake (one line on stderr), 2 a bad command line, 130 interrupted,
+        143 terminated.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -30,6 +30,8 @@ CHANNELS = 3  # patches are RGB
 
 @dataclass(frozen=True)
 class PatchInfo:
+    """The patches' geometry: side in pixels and BEV scale."""
+
     size_px: int = 64  # side of a square bird's-eye patch, px
     px_per_m: float = 150.0  # ground resolution of the patch, px per metre
 
@@ -50,6 +52,8 @@ class FeatureInfo:
 
 @dataclass
 class SourceInfo:
+    """One recording a dataset was made from: path, sha256, samples, dropped poses."""
+
     path: str  # the recording as given to ingest
     size_bytes: int  # its size, to tell a re-recorded file from the original
     sha256: str  # its content hash, hex
@@ -76,6 +80,8 @@ class ShardRef:
 
 @dataclass
 class DatasetInfo:
+    """A dataset's `info.json`: format, counts, feature names, sources and checksums."""
+
     n_samples: int  # rows in samples.parquet, first axis of patches.npy and views.npy
     n_views: int  # camera views per sample (V)
     patch: PatchInfo  # patch geometry

@@ -60,6 +60,8 @@ def sample_schema(n_features: int) -> pa.Schema:
 
 @dataclass(eq=False, repr=False)
 class Dataset:
+    """A loaded dataset: its samples, features, labels, and patches read on demand."""
+
     paths: list[Path]  # the dataset directories loaded, in order
     info: DatasetInfo  # their info.json (combined where several were loaded)
     samples: pd.DataFrame  # one row per sample: the sample columns, without features
@@ -103,8 +105,15 @@ class Dataset:
         return len(self.samples)
 
     def torch(self) -> SampleDataset:
-        """The samples as a `torch.utils.data.Dataset` of dicts of tensors (see `torch_dataset.SampleDataset`),
-        reading patches from the files as items are asked for: use it with a `DataLoader` and workers."""
+        """The samples as a `torch.utils.data.Dataset`, for a `DataLoader` (with workers, if you like).
+
+        Patches are read from the files as items are asked for.
+
+        Returns:
+            A dataset whose items are dicts of tensors: `patches` (uint8 [V, S, S, 3], RGB; invalid views are
+            zeros), `views` (bool [V]), `features` (float32 [F]), `terrain` (str, "" where unlabeled), `time_s`,
+            `source` (see `SampleDataset`).
+        """
         from .torch_dataset import SampleDataset
 
         return SampleDataset(self.patches, self.views, self.features, list(self.labels),
@@ -130,11 +139,21 @@ class _Part:
 
 
 def load(path: str | os.PathLike | Iterable[str | os.PathLike], verify: bool | None = None) -> Dataset:
-    """Load a dataset directory, or several concatenated in order (sources and their indices offset).
+    """Load a dataset folder, or several concatenated in order (sources and their indices offset).
 
-    Every file's size and the sha256 of samples.parquet and views.npy are checked against info.json; `verify=True`
-    hashes patches.npy too (one pass over it; None: as the ambient `full_verification()` says). Shards are read
-    in threads; features are decoded when first asked for."""
+    Every file's size and the sha256 of samples.parquet and views.npy are checked against info.json. Shards are
+    read in threads; features are decoded when first asked for, patches read from disk as they are asked for.
+
+    Args:
+        path: a dataset folder, or an iterable of them.
+        verify: True hashes patches.npy too (one pass over it); None: as the ambient `full_verification()` says.
+
+    Returns:
+        The samples: `samples` (a DataFrame), `features`, `labels`, `patches`, `views`; `torch()` for a DataLoader.
+
+    Raises:
+        WorkbenchError: naming the file that is missing, truncated, changed or of an unknown format.
+    """
     paths = [Path(path)] if isinstance(path, (str, os.PathLike)) else [Path(p) for p in path]
     if not paths:
         raise WorkbenchError("no dataset given")

@@ -30,6 +30,8 @@ from .worlds import OPERATOR_TRUTH, EvalWorld, build
 
 @dataclass(frozen=True)
 class EvaluateConfig:
+    """The closed-loop evaluation's settings: trials, seeds, worlds, extra PATERN⁺ rows, the cost backend."""
+
     trials: int = 5  # trials per method and environment (the paper's five)
     seed: int = 0  # trial k of every method uses seed (seed, k): the same start jitter and sensor noise
     world_seed: int = 0  # the worlds' layout detail and textures

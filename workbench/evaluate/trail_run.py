@@ -36,6 +36,8 @@ TRAIL_METHODS = ("patern+", "patern-", "geometric")  # in table order
 
 @dataclass(frozen=True)
 class TrailEvalConfig:
+    """The long trail's evaluation settings (`evaluate --trail`)."""
+
     trail: TrailConfig = field(default_factory=TrailConfig)
     drive: DriveConfig = field(default_factory=DriveConfig)
     seed: int = 0  # the drives' sensor noise, the recordings and adaptation derive from it (the trail has its own)

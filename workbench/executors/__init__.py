@@ -13,7 +13,19 @@ __all__ = ["EXECUTORS", "Executor", "Inline", "Local", "TaskFailed", "make_execu
 
 
 def make_executor(name: str = "local", jobs: int = 1, address: str | None = None) -> Executor:
-    """The executor a command's `--executor`, `--jobs` and `--address` ask for."""
+    """The executor a command's `--executor`, `--jobs` and `--address` ask for.
+
+    Args:
+        name: `local` (this machine) or `ray`.
+        jobs: local worker processes (1: in this process), or the CPUs of a local Ray instance.
+        address: a running Ray cluster's `HOST:PORT` (`ray` only).
+
+    Returns:
+        The executor; a Ray one is closed with `close()`.
+
+    Raises:
+        WorkbenchError: for an unknown name, `address` without `ray`, or Ray not installed.
+    """
     if name == "local":
         if address is not None:
             raise WorkbenchError("--address is for --executor ray")

@@ -25,6 +25,8 @@ class TaskFailed:
 
 
 class Executor(Protocol):
+    """Runs independent tasks and yields their results as they finish."""
+
     @property
     def name(self) -> str:
         """"local" or "ray", as recorded in outputs' provenance."""

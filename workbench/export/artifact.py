@@ -42,6 +42,8 @@ grid = bev.run(["cost"], {"bev": bev_rgb, "valid_fraction": frac})[0]
 
 @dataclass(frozen=True)
 class ExportConfig:
+    """The export's opset, parity tolerance and the BEV geometry its graph takes."""
+
     opset: int = 17  # ONNX opset: the graphs' ops (Conv, AveragePool, Gemm, Softplus, Where...) all exist in it
     tolerance: float = 1e-4  # the export is refused if onnxruntime's cost differs more than this from torch's
     check_patches: int = 16  # random patches the export is checked on: not the traced 2, so dynamic N is exercised
@@ -119,7 +121,20 @@ def _check(model: PaternModel, patch_onnx: Path, bev_onnx: Path, cfg: ExportConf
 
 
 def export(model_path: str | Path, out: str | Path, cfg: ExportConfig = ExportConfig(), force: bool = False) -> dict:
-    """Write the artifact of the model folder `model_path` to the folder `out`; returns export.json's content."""
+    """Export a model's cost as ONNX graphs, as `workbench export` does.
+
+    Args:
+        model_path: the model folder.
+        out: the artifact folder to write (`patch_cost.onnx`, `bev_cost.onnx`, `export.json`).
+        cfg: the graphs' opset and BEV geometry, and the parity check against torch.
+        force: replace an existing artifact at `out`.
+
+    Returns:
+        export.json's content.
+
+    Raises:
+        WorkbenchError: for a model that cannot be read or an output that cannot be written.
+    """
     model_path, out = Path(model_path), Path(out)
     if not model_path.exists():
         raise WorkbenchError("no such model", model_path)

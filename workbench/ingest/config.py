@@ -28,6 +28,8 @@ class TopicMap:
 
 @dataclass(frozen=True)
 class SamplingConfig:
+    """Where samples are taken along the path and which camera views of each are kept ([sampling])."""
+
     spacing_m: float = 0.1  # travelled distance between sample poses, m (the original code)
     n_views: int = 4  # V: views per sample from earlier camera frames (STERLING-style multi-view)
     patch_px: int = 64  # patch side, px (the paper)
@@ -51,6 +53,8 @@ class CameraFallback:
 
 @dataclass(frozen=True)
 class GapConfig:
+    """How long a stream may fall silent before the windows it touches are dropped ([gaps])."""
+
     imu_s: float = 0.05  # an IMU gap longer than this drops the windows it touches, s
     slow_s: float = 0.25  # the same for joints and feet, s
     odometry_s: float = 0.5  # and for odometry (poses are interpolated across shorter gaps), s
@@ -59,6 +63,8 @@ class GapConfig:
 
 @dataclass(frozen=True)
 class IngestConfig:
+    """Every ingest setting: a `--topics` file's tables, and the robot."""
+
     robot: RobotDescription = SPOT  # whose log it is: joints, groups, feet, body frame ([robot], or --robot)
     topics: TopicMap = field(default_factory=TopicMap)
     sampling: SamplingConfig = field(default_factory=SamplingConfig)
@@ -105,9 +111,22 @@ def _show(value: object) -> str:
 
 
 def load_ingest_config(topics: str | None = None, robot: str | None = None) -> IngestConfig:
-    """The settings of a topics TOML file (`--topics`) and a robot (`--robot`: a preset name, or a TOML file whose
-    [robot] table replaces the topics file's). A [robot] table may start from a preset (`preset = "go2"`) and
-    change what differs; without one the robot is Spot. Every error names the file and the setting."""
+    """The ingest settings of a topics file and a robot, as `workbench ingest --topics --robot` reads them.
+
+    A [robot] table may start from a preset (`preset = "go2"`) and change what differs; without one the robot
+    is Spot.
+
+    Args:
+        topics: a TOML file of `[topics]` (role = topic name) and the other tables of `IngestConfig`.
+        robot: a preset name (`workbench.ingest.PRESETS`), or a TOML file whose [robot] table replaces the topics
+            file's.
+
+    Returns:
+        The settings, validated.
+
+    Raises:
+        WorkbenchError: naming the file and the setting that is wrong.
+    """
     data = load_toml(topics) if topics else {}
     table, source = data.pop("robot", None), topics
     if robot is not None:

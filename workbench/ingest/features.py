@@ -16,6 +16,8 @@ from .robot import GROUP_NAMES, SPOT, RobotDescription
 
 @dataclass(frozen=True)
 class FeatureConfig:
+    """How proprioceptive features are computed over the window before each sample ([features])."""
+
     window_s: float = 2.0  # history before the robot stands on the patch, s (the paper)
     inertial_rate_hz: float = 200.0  # IMU channels resampled to this, Hz
     slow_rate_hz: float = 24.0  # joint and foot channels resampled to this, Hz

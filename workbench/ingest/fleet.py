@@ -74,10 +74,32 @@ def ingest(paths: Sequence[str | Path], out: str | Path, config: IngestConfig, l
            on_shard: Callable[[ShardReport], None] | None = None,
            on_failure: Callable[[str], None] | None = None,
            progress: Callable[[str, float], None] | None = None) -> list[ShardReport]:
-    """Ingest every recording into its shard of the dataset `out`, in input order (same inputs, same bytes,
-    whatever the executor). With `append`, the recordings are added as new shards after those of the dataset
-    already at `out` (whose shards are linked, not copied). `on_shard` hears of each finished shard, `on_failure`
-    of each failed recording, `progress(stage, fraction)` of the whole."""
+    """Ingest recordings into one dataset, a shard per recording, in input order.
+
+    Same inputs, same bytes, whatever the executor.
+
+    Args:
+        paths: the recordings.
+        out: the dataset folder to write (written beside it, then renamed into place).
+        config: the ingest settings (`load_ingest_config`, or `IngestConfig()`: Spot, the paper's values).
+        labels: `Labels(terrain=...)` for the whole of every recording, `Labels(ranges=...)` for stretches of it,
+            `Labels()` for unlabeled data (adaptation's).
+        executor: where the recordings' tasks run (`workbench.executors.make_executor`); default: this process.
+        force: replace an existing dataset at `out`.
+        resume: keep the complete shards an interrupted or failed run left, and ingest only what is missing.
+        append: add the recordings as new shards after those of the dataset already at `out` (linked, not
+            copied).
+        on_shard: called with each finished shard's report.
+        on_failure: called with the one-line message of each failed recording.
+        progress: called as `progress(stage, fraction)` of the whole.
+
+    Returns:
+        One report per recording: its samples per terrain, dropped poses and warnings.
+
+    Raises:
+        WorkbenchError: for an unusable setting, recording or output; IngestFailed when recordings failed (the
+            others' shards are kept for `resume`).
+    """
     config.validate()
     out = Path(out)
     if not paths:

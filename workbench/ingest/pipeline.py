@@ -31,6 +31,8 @@ NO_VIEW_DECODED = "no camera view of the patch decoded"  # a dropped sample's re
 
 @dataclass(frozen=True)
 class Labels:
+    """How a recording's samples are labeled: one terrain, time ranges, or none (unlabeled)."""
+
     terrain: str | None = None  # the whole log is this terrain
     ranges: tuple[labelling.LabelRange, ...] | None = None  # or these time ranges (else unlabeled)
     path: str | None = None  # where the ranges came from, for messages
@@ -38,6 +40,8 @@ class Labels:
 
 @dataclass
 class ShardReport:
+    """What ingesting one recording gave: samples per terrain, dropped poses, warnings."""
+
     path: str
     n_samples: int
     per_terrain: dict[str | None, int]  # None: unlabeled

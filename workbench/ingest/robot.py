@@ -102,6 +102,7 @@ DEFAULT_ROBOT = "spot"
 
 
 def preset(name: str, where: object = None) -> RobotDescription:
+    """The robot description of a preset name (`workbench.ingest.PRESETS`), or a one-line error."""
     try:
         return PRESETS[name]
     except KeyError:

@@ -103,8 +103,24 @@ def labeled_data(paths: Sequence[str], prefs: Preferences, prefs_path: object) -
 def train_from_datasets(paths: Sequence[str], prefs: Preferences, prefs_path: object, *, seed: int = 0,
                         epochs: int | None = None, log: Callable[[str], None] | None = None,
                         config: TrainConfig | None = None, device: str | None = None) -> PaternModel:
-    """PATERN⁻ trained on labeled datasets; `epochs` caps every network's epochs; `device` (cpu, cuda) overrides
-    the config's."""
+    """Train PATERN⁻ on labeled datasets, as `workbench train` does.
+
+    Args:
+        paths: the labeled dataset folders.
+        prefs: the operator's ranking of every terrain in them (`read_preferences`).
+        prefs_path: where the ranking came from, recorded in model.json.
+        seed: every random choice derives from it: same data and seed, same weights.
+        epochs: caps every network's epochs (the encoders' 40 and the utilities' 150 by default).
+        log: called with each line of progress (one per epoch of each network).
+        config: the training settings (`TrainConfig()`: the paper's).
+        device: `cpu` or `cuda`, overriding the config's.
+
+    Returns:
+        The model, with its validation metrics in `model.meta.metrics`; `model.save(path)` writes it.
+
+    Raises:
+        WorkbenchError: for unlabeled or unranked data, data of differing feature groups, NaN features.
+    """
     data, meta = labeled_data(paths, prefs, prefs_path)
     cfg = config or TrainConfig()
     if epochs:

@@ -143,7 +143,19 @@ class PaternModel:
 
 
 def load(path: str | Path) -> PaternModel:
-    """A model folder written by `PaternModel.save`; tensors come from safetensors, never from a pickle."""
+    """Load a model folder written by `PaternModel.save` (`workbench train`, `adapt`, `label`).
+
+    Tensors come from safetensors, never from a pickle.
+
+    Args:
+        path: the model folder (model.json and model.safetensors).
+
+    Returns:
+        The model: `embed_patches`, `embed_features`, `utility_vis`, `utility_pro`, `cost`; `meta` is model.json.
+
+    Raises:
+        WorkbenchError: naming the file that is missing, damaged or not a workbench model.
+    """
     path = Path(path)
     meta_path = path / META_FILE
     if not meta_path.is_file():

@@ -11,6 +11,8 @@ from ..errors import WorkbenchError
 
 @dataclass(frozen=True)
 class Preferences:
+    """An operator's ranking of terrains, most preferred first; equal ones share a group."""
+
     order: tuple[tuple[str, ...], ...]  # rank groups, most preferred first
 
     @property
@@ -48,6 +50,18 @@ def parse(order: object, where: object = None) -> Preferences:
 
 
 def read_preferences(path: str | Path) -> Preferences:
+    """Read an operator's ranking.
+
+    Args:
+        path: a TOML file holding `order = ["concrete", ["dirt", "gravel"], "grass"]`, most preferred first;
+            terrains of equal preference share a list.
+
+    Returns:
+        The ranking.
+
+    Raises:
+        WorkbenchError: naming the file and what is wrong with it.
+    """
     data = load_toml(path)
     unknown = sorted(set(data) - {"order"})
     if unknown:

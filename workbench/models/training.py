@@ -24,6 +24,8 @@ from .preferences import parse
 
 @dataclass(frozen=True)
 class TrainConfig:
+    """PATERN⁻'s training settings, with the paper's and the original code's values as defaults."""
+
     seed: int = 0  # every random choice derives from it
     epochs: int = 40  # at most this many epochs per encoder (early stopping usually ends sooner; the paper's 40)
     utility_epochs: int = 150  # at most this many for each utility: small nets on few samples, cheap epochs

@@ -13,6 +13,8 @@ from ..geometry import PinholeCamera, ground_to_image
 
 @dataclass(frozen=True)
 class BevConfig:
+    """The bird's-eye view's geometry: size, resolution and where the robot stands in it."""
+
     px_per_m: float = 150.0  # resolution, px/m (the original code; the patches' scale)
     height_px: int = 749  # rows: ~5 m ahead of the robot (the original code)
     width_px: int = 1476  # columns: ~9.8 m across, centred on the robot's heading (the original code)

@@ -20,6 +20,8 @@ from .bev import BevProjector
 
 @dataclass(frozen=True)
 class CostMapConfig:
+    """How a BEV frame is cut into tiles and what an unseen tile costs."""
+
     tile_px: int = 64  # tile side, px: the patch size the model was trained on (the paper)
     stride_px: int = 32  # tile spacing, px (half a tile: the paper's BEV gives 22 x 45 tiles)
     min_valid: float = 0.5  # a tile with less of its pixels seen is unknown (the original planner)
@@ -32,6 +34,8 @@ class CostMapConfig:
 
 @dataclass
 class CostMap:
+    """The cost of each tile of one BEV frame, with how much of each tile was seen."""
+
     cost: np.ndarray  # (R, C) float32 exp(-u_vis) per tile; unknown_cost where not valid
     utility: np.ndarray  # (R, C) float32 u_vis per tile; NaN where not valid
     phi: np.ndarray  # (R, C, 8) float32 φ_vis per tile (NaN outside `seen_box`); (R, C, 0) from an exported graph

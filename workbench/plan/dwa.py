@@ -16,6 +16,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class PlannerConfig:
+    """The DWA planner's dynamic window, horizon and cost weights."""
+
     v_max: float = 1.0  # forward speed limit, m/s (Spot walks up to 1.6; the paper's runs were ~1)
     w_max: float = 0.8  # yaw-rate limit, rad/s
     acc_v: float = 1.0  # forward acceleration limit, m/s², bounds the dynamic window
@@ -36,6 +38,8 @@ class PlannerConfig:
 
 @dataclass
 class Plan:
+    """One DWA step's candidates, their costs and the chosen command."""
+
     commands: np.ndarray  # (K, 2) candidate (v, ω)
     arcs: np.ndarray  # (K, P, 3) states (x, y, yaw) along each candidate, in the frame the pose is given in
     goal_cost: np.ndarray  # (K,) J_G: the cost-to-go from the arc's end

@@ -15,6 +15,8 @@ from .costmap import CostMap
 
 @dataclass
 class CostGrid:
+    """A world cost grid that fuses each frame's cost map, keeping every cell's best look."""
+
     origin: tuple[float, float]  # world (x, y) of cell (0, 0)'s centre, m
     res: float  # cell size, m
     cost: np.ndarray  # (H, W) float32, row = y, column = x

@@ -45,9 +45,21 @@ def _topic_dict(t: TopicInfo, duration_s: float | None) -> dict[str, Any]:
 
 
 def inspect_recording(path: str | Path, verify: bool = False) -> dict[str, Any]:
-    """What is in a recording: format, time span, topics with counts and mean rates, metadata, attachments; an
-    indexed MCAP from its summary and message indexes alone, like `mcap info`. `verify`: also decompress every
-    chunk and check its CRC (an MCAP), or read every message (a bag), so that damage there is found."""
+    """What is in a recording, as `workbench inspect` prints it (`format_inspect`) or `--json` writes it.
+
+    An indexed MCAP is read from its summary and message indexes alone, like `mcap info`.
+
+    Args:
+        path: the recording (any format `open_recording` reads).
+        verify: also decompress every chunk and check its CRC (an MCAP), or read every message (a bag), so that
+            damage there is found.
+
+    Returns:
+        Format, time span, topics with counts and mean rates, metadata, attachments and warnings.
+
+    Raises:
+        WorkbenchError: where the file is no recording or cannot be read.
+    """
     with open_recording(path, verify=verify) as rec:
         if verify and rec.format != "mcap":
             for _ in rec.messages():  # damage adds a warning or raises a one-line error

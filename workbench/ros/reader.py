@@ -51,10 +51,21 @@ def _field(msg: Any, name: str) -> Any:
 
 
 def open_recording(path: str | Path, verify: bool = True) -> Recording:
-    """Open an MCAP file, a ROS1 .bag or a ROS2 bag folder; raises WorkbenchError for anything else, or for a
-    file too damaged to read. The Recording is a context manager: `with open_recording(path) as rec: ...`.
-    `verify=False`: an indexed MCAP's chunks are not decompressed at open (see open_mcap); reading its messages
-    still checks each chunk it reads."""
+    """Open an MCAP file, a ROS1 .bag or a ROS2 bag folder for reading.
+
+    The Recording is a context manager: `with open_recording(path) as rec: ...`.
+
+    Args:
+        path: the recording: an `.mcap` file (ROS2 or ROS1 profile), a `.bag` file or a ROS2 bag folder.
+        verify: False: an indexed MCAP's chunks are not decompressed at open (see open_mcap); reading its messages
+            still checks each chunk it reads.
+
+    Returns:
+        The open recording: its topics, time span, metadata and messages.
+
+    Raises:
+        WorkbenchError: for anything that is not a recording, or a file too damaged to read (one line, naming it).
+    """
     path = Path(path)
     try:
         return _open(path, verify)

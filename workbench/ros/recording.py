@@ -101,6 +101,8 @@ class TopicInfo:
 
 @dataclass(frozen=True)
 class Message:
+    """One message of a recording: its topic, log time, header stamp and decoded content."""
+
     topic: str
     msgtype: str
     log_time_ns: int

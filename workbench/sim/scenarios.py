@@ -11,6 +11,8 @@ from .world import Region
 
 @dataclass(frozen=True)
 class Scenario:
+    """A named walk or evaluation world that `workbench simulate` can record."""
+
     name: str
     description: str
     background: str  # terrain everywhere no region covers

@@ -36,6 +36,8 @@ START_NS = 1_700_000_000 * 10**9  # recordings start at a fixed epoch so that by
 
 @dataclass(frozen=True)
 class Rates:
+    """Publishing rate of each sensor stream, Hz."""
+
     camera: float = 15.0  # Hz, the paper's Kinect stream
     imu: float = 200.0  # Hz, VectorNav VN100
     joints: float = 24.0  # Hz, Spot driver
@@ -58,6 +60,8 @@ BODIES = {
 
 @dataclass(frozen=True)
 class SimConfig:
+    """Everything a simulated recording is made from (`workbench simulate`, its `--config` file)."""
+
     scenario: str  # a name from `workbench simulate --list`
     duration: float | None = None  # seconds; None: the scenario's default
     seed: int = 0  # every random choice derives from it

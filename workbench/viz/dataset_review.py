@@ -22,6 +22,8 @@ GRID = 8  # patches per side of each terrain's grid
 
 @dataclass
 class DatasetSummary:
+    """What a dataset review logged."""
+
     source: str
     n_samples: int
     terrains: dict[str, int]  # grid name -> samples of it
@@ -67,6 +69,7 @@ def _slug(name: str) -> str:
 def review_dataset(source: str, model_paths: list[str], out: str | Path | None, *,
                    known_paths: list[str] | None = None, spawn: bool = False, per_terrain: int = 250
                    ) -> DatasetSummary:
+    """Write a rerun review of a dataset: sample patches per terrain and the data in each model's latent spaces."""
     models = load_models(model_paths)
     ds = load_dataset(source)
     check_schema(models[0].model, ds, source)

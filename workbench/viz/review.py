@@ -93,6 +93,23 @@ def threshold(models: list[Reviewed], known: Known | None, novelty_cfg: N.Novelt
 def review_recording(source: str, model_paths: list[str], out: str | Path | None, cfg: ReviewConfig = DEFAULT_CONFIG,
                      *, known_paths: list[str] | None = None, spawn: bool = False,
                      progress: Callable[[float], None] | None = None) -> ReviewSummary:
+    """Write a rerun review of a recording under one or two models, as `workbench review` does.
+
+    Args:
+        source: the recording (any format `open_recording` reads).
+        model_paths: one model folder, or two (PATERN⁻ and PATERN⁺) side by side.
+        out: the `.rrd` file to write; None with `spawn`.
+        cfg: how often BEV, cost maps and plans are made, and the camera's budget.
+        known_paths: the known datasets shown in the latent spaces (default: the model's own, where they exist).
+        spawn: stream to a new viewer instead of a file.
+        progress: called with the fraction done.
+
+    Returns:
+        What was logged (`describe()` prints it), with notes and the labels a no_match cluster waits for.
+
+    Raises:
+        WorkbenchError: for a recording or model that cannot be read, or data the model cannot score.
+    """
     cfg.validate()
     models = load_models(model_paths)
     src = open_source(source, ingest_config_of(models[0].model))

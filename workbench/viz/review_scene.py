@@ -16,6 +16,8 @@ from .source import LogSamples, Source
 
 @dataclass(frozen=True)
 class ReviewConfig:
+    """How a review samples the log: rates, image scale, the planner's goal, the camera's budget."""
+
     rate_hz: float = 1.0  # BEV, cost maps and plans per second of log: ~30 ms per map and model bounds it
     camera_mb_per_min: float = 20.0  # camera JPEGs are thinned to every n-th frame beyond this
     scale: float = 0.5  # BEV-shaped images are logged at this fraction of the BEV's 150 px/m
@@ -86,6 +88,8 @@ class ReviewScene:
 
 @dataclass
 class ReviewSummary:
+    """What a recording review logged, its notes and the labels it waits for."""
+
     source: str
     duration_s: float
     n_camera_frames: int  # in the recording
