@@ -38,7 +38,8 @@ plugins:
             show_signature_annotations: true
             separate_signature: true
             members_order: source
-            show_if_no_docstring: true
+            show_if_no_docstring: false  # every public name has one (tests/docs/test_api.py)
+            show_attribute_values: false  # a preset table is data, not documentation
             filters: ["!^_"]
 markdown_extensions:
   - tables

@@ -78,27 +78,35 @@ def _default(action: argparse.Action) -> str:
     return _code(repr(action.default) if not isinstance(action.default, str) else action.default)
 
 
+def _options(parser: argparse.ArgumentParser) -> list[str]:
+    """The table of a parser's options and positional arguments."""
+    out = ["| option | default | what it does |", "|---|---|---|"]
+    for action in parser._actions:
+        if isinstance(action, argparse._HelpAction | argparse._SubParsersAction):
+            continue
+        names = ", ".join(_code(n) for n in option_names(action))
+        if action.option_strings and action.nargs != 0 and action.metavar is not None:
+            names += f" {_code(str(action.metavar))}"
+        elif action.choices:
+            names += " {" + ", ".join(_code(str(c)) for c in action.choices) + "}"
+        out.append(f"| {names} | {_default(action)} | {_cell(action.help or '')} |")
+    return out
+
+
 def cli_page() -> str:
     root = build_parser()
     out = ["# Command-line reference", "",
            "Generated from the command's argparse parser by `scripts/gen_reference.py` (`make docs`): every subcommand",
            "and every option, as `workbench COMMAND --help` prints them. What each command does and writes is on its",
            "page under [Commands](../commands/index.md).", "",
-           "Every command also takes `-h/--help`. `workbench --version` prints the version.", ""]
+           "Every command also takes `-h/--help`.", "",
+           "## Global options", "",
+           "Given before the command (`workbench -q train ...`): they set how much of the library's log",
+           "(`logging`, one logger per package: `workbench.ingest`, ...) the command prints on stderr.", "",
+           *_options(root), ""]
     for name, sub in _subparsers(root).items():
         out += [f"## `workbench {name}`", "", _cell(_help_of(root, name) or sub.description or ""), "",
-                "```text", sub.format_usage().strip().removeprefix("usage: "), "```", "",
-                "| option | default | what it does |", "|---|---|---|"]
-        for action in sub._actions:
-            if isinstance(action, argparse._HelpAction):
-                continue
-            names = ", ".join(_code(n) for n in option_names(action))
-            if action.option_strings and action.nargs != 0 and action.metavar is not None:
-                names += f" {_code(str(action.metavar))}"
-            elif action.choices and not isinstance(action, argparse._SubParsersAction):
-                names += " {" + ", ".join(_code(str(c)) for c in action.choices) + "}"
-            out.append(f"| {names} | {_default(action)} | {_cell(action.help or '')} |")
-        out.append("")
+                "```text", sub.format_usage().strip().removeprefix("usage: "), "```", "", *_options(sub), ""]
     return "\n".join(out)
 
 

@@ -41,10 +41,11 @@ def subcommands():
     return dict(action.choices)
 
 
-@pytest.mark.parametrize("name", sorted(subcommands()))
+@pytest.mark.parametrize("name", ["", *sorted(subcommands())])
 def test_every_option_of_every_command_is_on_the_cli_page(name):
-    section = sections(PAGES["cli"])[f"`workbench {name}`"]
-    help_text = subcommands()[name].format_help()
+    section = sections(PAGES["cli"])[f"`workbench {name}`" if name else "Global options"]
+    parser = subcommands()[name] if name else build_parser()
+    help_text = parser.format_help()
     # an option's line in the help starts with its spellings: "  -o, --out OUT   what it does"
     invocations = [m.group(1) for m in re.finditer(r"^  (-\S.*?)(?:  |$)", help_text, flags=re.M)]
     options = {o for line in invocations for o in re.findall(r"(?<![\w-])(--?[a-zA-Z][\w-]*)", line)}
@@ -53,13 +54,13 @@ def test_every_option_of_every_command_is_on_the_cli_page(name):
     table = [line for line in section.splitlines() if line.startswith("| ")]
     for option in options:
         assert any(f"`{option}`" in line.split(" | ")[0] for line in table), (name, option)
-    for action in subcommands()[name]._actions:  # and each one's help, as the parser has it
-        if action.help and "-h" not in action.option_strings:
+    for action in parser._actions:  # and each one's help, as the parser has it
+        if action.help and "-h" not in action.option_strings and action.dest != "command":
             assert " ".join(action.help.split()).replace("|", "\\|") in section, (name, action.dest)
 
 
 def test_a_command_added_is_a_section_added():
-    assert set(sections(PAGES["cli"])) == {f"`workbench {name}`" for name in subcommands()}
+    assert set(sections(PAGES["cli"])) == {"Global options", *(f"`workbench {name}`" for name in subcommands())}
 
 
 def _all_fields(cls: type, prefix: str = "") -> list[tuple[str, str, object]]:

@@ -4,6 +4,7 @@ subcommands; errors a user can fix are printed as one line."""
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import signal
 import sys
@@ -12,6 +13,7 @@ from .. import __version__
 from ..errors import WorkbenchError
 from ..files import os_error_text
 from . import data, evaluate, export, learn, review
+from .common import report_to_stderr
 
 __all__ = ["build_parser", "main"]
 
@@ -22,6 +24,11 @@ def build_parser() -> argparse.ArgumentParser:
         prog="workbench",
         description="Offline, log-driven workbench for preference-aligned terrain navigation on legged robots.")
     p.add_argument("--version", action="version", version=f"workbench {__version__}")
+    p.add_argument("-v", "--verbose", action="count", default=0,
+                   help="also print the library's debug messages (logging level DEBUG)")
+    p.add_argument("-q", "--quiet", action="count", default=0, dest="less",
+                   help="print less: -q leaves out progress (bars, training's epoch lines), -qq the notes too "
+                        "(logging levels WARNING, ERROR); a command's own --quiet also leaves out its summary")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     data.add_parsers(sub)
     learn.add_parsers(sub)
@@ -55,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     previous = signal.signal(signal.SIGTERM, _terminate)
+    log, level = logging.getLogger("workbench"), logging.getLogger("workbench").level
+    handler = report_to_stderr(logging.INFO + 10 * (args.less - args.verbose))
     try:
         return args.func(args)
     except WorkbenchError as e:
@@ -75,4 +84,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"workbench {args.command}: error: {WorkbenchError(os_error_text(e), where)}", file=sys.stderr)
         return 1
     finally:
+        log.removeHandler(handler)
+        log.setLevel(level)  # as it was: main() runs again in the same process (a notebook, the tests)
         signal.signal(signal.SIGTERM, previous)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
+import logging
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -200,4 +200,5 @@ def _write_report(args: argparse.Namespace, report: AdaptReport) -> int:
 
 
 def _log(msg: str) -> None:
-    print(msg, file=sys.stderr)
+    """Training's and adaptation's progress lines: INFO on the command's logger (`-q` leaves them out)."""
+    logging.getLogger("workbench.cli").info(msg)

@@ -4,9 +4,9 @@ linking their files (never copying patches) under a new info.json."""
 from __future__ import annotations
 
 import errno
+import logging
 import os
 import shutil
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -28,6 +28,8 @@ from .info import (
 )
 from .reader import load
 from .writer import replaceable
+
+logger = logging.getLogger("workbench.datasets")  # the package's; the command prints it on stderr
 
 
 def shard_name(i: int) -> str:
@@ -110,7 +112,6 @@ def _link(src: Path, dst: Path) -> None:
         if e.errno not in (errno.EXDEV, errno.EPERM, errno.EMLINK, errno.ENOTSUP):
             raise WorkbenchError(f"cannot link into {dst.parent} ({e.strerror})", src) from None
         if not _copied_warned:
-            print(f"workbench: note: {src.parent}: cannot hard-link ({e.strerror}); copying its files instead",
-                  file=sys.stderr)
+            logger.warning(f"workbench: note: {src.parent}: cannot hard-link ({e.strerror}); copying its files instead")
             _copied_warned = True
         shutil.copyfile(src, dst)

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import fcntl
 import json
+import logging
 import os
-import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -30,6 +30,7 @@ from .groups import check_same_groups
 from .pipeline import Labels, ShardReport, _config_dict, _size, ingest_recording
 
 INCOMPLETE = ".incomplete"  # suffix of the folder a dataset is built in
+logger = logging.getLogger("workbench.ingest")  # the package's; the command prints it on stderr
 
 
 @dataclass(frozen=True)
@@ -126,8 +127,8 @@ def ingest(paths: Sequence[str | Path], out: str | Path, config: IngestConfig, l
                 remove(shard)
                 tasks.append(ShardTask(i, str(p), str(shard.resolve()), config, labels, str(out)))
         if kept_before and not resume:
-            print(f"workbench ingest: note: {building}: {kept_before} shards of an earlier ingest discarded (--resume "
-                  "keeps them)", file=sys.stderr)
+            logger.warning(f"workbench ingest: note: {building}: {kept_before} shards of an earlier ingest discarded "
+                           "(--resume keeps them)")
         for i in sorted(reports):
             _tell(on_shard, reports[i])
         failures: list[str] = []
@@ -218,8 +219,8 @@ def _locked(building: Path, resume: bool) -> Iterator[int]:
             if not left:
                 remove(building)
             elif not isinstance(e, WorkbenchError):  # stopped (Ctrl-C, SIGTERM): say where the work is
-                print(f"workbench ingest: note: {left} complete shards kept in {building} (rerun with --resume)",
-                      file=sys.stderr)
+                logger.warning(f"workbench ingest: note: {left} complete shards kept in {building} "
+                               "(rerun with --resume)")
             raise
     finally:
         os.close(fd)

@@ -101,7 +101,7 @@ class TopicInfo:
 
 @dataclass(frozen=True)
 class Message:
-    """One message of a recording: its topic, log time, header stamp and decoded content."""
+    """One message of a recording: its topic, type (ROS2 spelling), log time and decoded content."""
 
     topic: str
     msgtype: str
