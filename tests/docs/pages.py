@@ -15,6 +15,8 @@ from pathlib import Path
 from workbench.cli import build_parser, main
 
 ROOT = Path(__file__).resolve().parents[2]
+DOCS = ROOT / "docs"
+TUTORIALS = DOCS / "tutorials"
 FENCE = re.compile(r"^```(\w+)([^\n]*)\n(.*?)^```", re.S | re.M)
 
 

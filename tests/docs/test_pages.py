@@ -4,17 +4,12 @@ what they tell the reader is checked against what the commands print and write."
 from __future__ import annotations
 
 import filecmp
-import json
 import logging
-import shutil
 
 import pytest
 
-from tests.docs.pages import ROOT, blocks, commands, link_samples, run_page
+from tests.docs.pages import DOCS, ROOT, TUTORIALS, blocks, commands, link_samples, run_page
 from workbench.cli import main
-
-DOCS = ROOT / "docs"
-TUTORIALS = DOCS / "tutorials"
 
 
 def test_every_tutorial_has_commands_the_tests_run():
@@ -52,64 +47,6 @@ def test_ray(tmp_path, monkeypatch):
     assert all(filecmp.cmp(one / f, jobs / f, shallow=False) for f in files)
 
 
-@pytest.fixture(scope="module")
-def learned(trained_model, known_datasets, tmp_path_factory):
-    """train-adapt.md run in a fresh folder. Its `workbench train` is the session's model: the same datasets,
-    ranking and seed, so the same bytes (README, "Determinism"), trained once per run rather than twice."""
-    work = tmp_path_factory.mktemp("tutorial")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.chdir(work)
-        link_samples(work)
-
-        def stand_in(argv: list[str]) -> bool:
-            if argv[0] != "train":
-                return False
-            assert argv == ["train", "out/tutorial/concrete", "out/tutorial/grass", "out/tutorial/marble_rocks",
-                            "--preferences", "examples/preferences.toml", "--out", "out/tutorial/patern-"]
-            for mine, theirs in zip(argv[1:4], known_datasets):  # the page's data is the session's, byte for byte
-                files = sorted(f.relative_to(theirs) for f in theirs.rglob("*") if f.is_file() and "info" not in f.name)
-                assert files and all(filecmp.cmp(work / mine / f, theirs / f, shallow=False) for f in files)
-            shutil.copytree(trained_model, work / "out/tutorial/patern-")
-            return True
-
-        ran = run_page(TUTORIALS / "train-adapt.md", work, stand_in=stand_in)
-    return work, ran
-
-
-def test_train_and_adapt(learned):
-    work, ran = learned
-    outputs = {(argv[0], argv[1]): out for argv, out in ran}
-    model_info = outputs[("info", "out/tutorial/patern-")]
-    for figure in ("triplet_acc_vis", "knn_acc_pro", "rank_acc_vis", "u_agreement_corr", "n_val"):
-        assert figure in model_info  # every figure the page explains is printed
-    assert "concrete > grass > marble_rocks" in model_info
-    adapt_out = outputs[("adapt", "out/tutorial/patern-")]
-    for line in ("samples are visually novel", "nearest known", "Φ_pro dist", "decision", "in retraining",
-                 "in-sample metrics before", "in-sample metrics after"):
-        assert line in adapt_out, line
-    report = json.loads((work / "out/tutorial/adaptation.json").read_text())
-    decided = {c["assigned_terrain"] for c in report["clusters"] if c["decision"] == "extrapolated"}
-    assert decided == {"concrete", "marble_rocks"}  # the page: pebble pavement feels like concrete, bush like rocks
-
-
-def test_review(learned, monkeypatch):
-    work, _ = learned
-    monkeypatch.chdir(work)
-    ran = run_page(TUTORIALS / "review.md", work)
-    assert (work / "out/tutorial/review.rrd").stat().st_size > 100_000
-    assert "open it with:" in ran[0][1]
-
-
-def test_paper(learned, monkeypatch):
-    work, _ = learned
-    monkeypatch.chdir(work)
-    ran = run_page(TUTORIALS / "paper.md", work)
-    out = ran[0][1]
-    assert "Table I" in out and "Table II" in out and "Goal reached" in out
-    result = json.loads((work / "out/tutorial/env2.json").read_text())
-    assert {t["method"] for t in result["per_trial"]} == {"geometric", "patern-"}
-
-
 def test_python_page(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     link_samples(tmp_path)
@@ -131,3 +68,16 @@ def test_python_page(tmp_path, monkeypatch, capsys):
     assert report.n_novel_samples == namespace["novel"][0].n_samples == len(namespace["load"]("out/python/novel")) > 0
     assert f"of {report.n_novel_samples} samples are visually novel" in out
     assert namespace["model"].meta.training.config["epochs"] == 3
+
+
+def test_the_readme_tour_is_what_the_parser_takes():
+    """The README's five-command tour runs in the tutorials (the same commands, other folders); here its options
+    are checked against the parser, so that a renamed option fails."""
+    from tests.docs.pages import parse_only
+
+    tour = next(body for lang, _, body in blocks(ROOT / "README.md") if lang == "sh" and "$WB train" in body)
+    argvs = commands(tour.replace("$WB ", "workbench "))
+    assert [a[0] for a in argvs] == ["mkdir", "inspect", "ingest", "ingest", "ingest", "ingest", "train", "adapt",
+                                     "review"]
+    for argv in argvs[1:]:
+        parse_only(argv)
