@@ -61,7 +61,7 @@ def test_review(learned, monkeypatch):
     ran = run_page(TUTORIALS / "review.md", work)
     assert (work / "out/tutorial/review.rrd").stat().st_size > 100_000
     summary = ran[0][1]
-    assert "patern- vs " in summary and "patern+" in summary  # PATERN⁻ beside PATERN⁺
+    assert "with PATERN⁻ (patern-) vs PATERN⁺ (patern+)" in summary
     assert "frames with BEV, cost maps and plans" in summary
     assert "open it with:" in summary
 
