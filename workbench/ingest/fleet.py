@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import fcntl
 import json
+import logging
 import os
-import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -30,6 +30,7 @@ from .groups import check_same_groups
 from .pipeline import Labels, ShardReport, _config_dict, _size, ingest_recording
 
 INCOMPLETE = ".incomplete"  # suffix of the folder a dataset is built in
+logger = logging.getLogger("workbench.ingest")  # the package's; the command prints it on stderr
 
 
 @dataclass(frozen=True)
@@ -74,10 +75,32 @@ def ingest(paths: Sequence[str | Path], out: str | Path, config: IngestConfig, l
            on_shard: Callable[[ShardReport], None] | None = None,
            on_failure: Callable[[str], None] | None = None,
            progress: Callable[[str, float], None] | None = None) -> list[ShardReport]:
-    """Ingest every recording into its shard of the dataset `out`, in input order (same inputs, same bytes,
-    whatever the executor). With `append`, the recordings are added as new shards after those of the dataset
-    already at `out` (whose shards are linked, not copied). `on_shard` hears of each finished shard, `on_failure`
-    of each failed recording, `progress(stage, fraction)` of the whole."""
+    """Ingest recordings into one dataset, a shard per recording, in input order.
+
+    Same inputs, same bytes, whatever the executor.
+
+    Args:
+        paths: the recordings.
+        out: the dataset folder to write (written beside it, then renamed into place).
+        config: the ingest settings (`load_ingest_config`, or `IngestConfig()`: Spot, the paper's values).
+        labels: `Labels(terrain=...)` for the whole of every recording, `Labels(ranges=...)` for stretches of it,
+            `Labels()` for unlabeled data (adaptation's).
+        executor: where the recordings' tasks run (`workbench.executors.make_executor`); default: this process.
+        force: replace an existing dataset at `out`.
+        resume: keep the complete shards an interrupted or failed run left, and ingest only what is missing.
+        append: add the recordings as new shards after those of the dataset already at `out` (linked, not
+            copied).
+        on_shard: called with each finished shard's report.
+        on_failure: called with the one-line message of each failed recording.
+        progress: called as `progress(stage, fraction)` of the whole.
+
+    Returns:
+        One report per recording: its samples per terrain, dropped poses and warnings.
+
+    Raises:
+        WorkbenchError: for an unusable setting, recording or output; IngestFailed when recordings failed (the
+            others' shards are kept for `resume`).
+    """
     config.validate()
     out = Path(out)
     if not paths:
@@ -104,8 +127,8 @@ def ingest(paths: Sequence[str | Path], out: str | Path, config: IngestConfig, l
                 remove(shard)
                 tasks.append(ShardTask(i, str(p), str(shard.resolve()), config, labels, str(out)))
         if kept_before and not resume:
-            print(f"workbench ingest: note: {building}: {kept_before} shards of an earlier ingest discarded (--resume "
-                  "keeps them)", file=sys.stderr)
+            logger.warning(f"workbench ingest: note: {building}: {kept_before} shards of an earlier ingest discarded "
+                           "(--resume keeps them)")
         for i in sorted(reports):
             _tell(on_shard, reports[i])
         failures: list[str] = []
@@ -196,8 +219,8 @@ def _locked(building: Path, resume: bool) -> Iterator[int]:
             if not left:
                 remove(building)
             elif not isinstance(e, WorkbenchError):  # stopped (Ctrl-C, SIGTERM): say where the work is
-                print(f"workbench ingest: note: {left} complete shards kept in {building} (rerun with --resume)",
-                      file=sys.stderr)
+                logger.warning(f"workbench ingest: note: {left} complete shards kept in {building} "
+                               "(rerun with --resume)")
             raise
     finally:
         os.close(fd)
