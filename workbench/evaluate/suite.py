@@ -188,11 +188,12 @@ class Suite:
         walked = {t: round(sum(d["walked_m"].get(t, 0.0) for d in deployments + supplement), 2) for t in novel}
         for t, m in walked.items():
             if m == 0:
-                self.log(f"{name}: PATERN⁻ never set foot on the novel terrain {t} in its {len(deployments)} "
-                         f"deployment(s); PATERN⁺ can only learn what it walked (the paper's limitation)")
+                self.log(f"{name}: no deployment set foot on the novel terrain {t} ({_drivers(deployments)}); "
+                         f"PATERN⁺ can only learn what it walked (the paper's limitation)")
 
         def build() -> PaternModel:
-            self.log(f"adapting on PATERN⁻'s {len(sources)} deployment(s) in environment {world.key} "
+            self.log(f"adapting on {len(sources)} recording(s) ({_drivers(deployments, len(supplement))}) in "
+                     f"environment {world.key} "
                      f"(world seed {world.world_seed}){f' ({method})' if method != 'patern+' else ''}")
             plus, report = adapt(base_path, self.known, sources, cfg, heldout=heldout,
                                  truth=self.truth.restricted(self.known_terrains | world_terrains()))
@@ -349,6 +350,17 @@ class Suite:
         path = self.work / "models" / name
         self.once(path, extra, lambda: self.log(f"building the {name} model") or make().save(path, force=True))
         return load(path)
+
+
+def _drivers(deployments: list[dict], walks: int = 0) -> str:
+    """Who drove the deployments, counted: "PATERN⁻ 2, round 1 2" (and the supplement's walks)."""
+    counts: dict[str, int] = {}
+    for d in deployments:
+        driver = d.get("driver", "patern-")
+        who = "PATERN⁻" if driver == "patern-" else f"round {round_of(driver)}"
+        counts[who] = counts.get(who, 0) + 1
+    parts = [f"{who} {n}" for who, n in counts.items()] + ([f"supplement walks {walks}"] if walks else [])
+    return ", ".join(parts)
 
 
 def _stamp(path: Path) -> Path:
