@@ -1,12 +1,15 @@
-"""Benchmark the cost map of one camera frame at the paper's BEV size (749 x 1476 px, stride 32): the fully
-convolutional pass against the straightforward per-tile reference, and the exported bev_cost.onnx in onnxruntime
-(`evaluate --cost-backend onnx`) against torch, in the same run on the same 2 threads.
+"""Benchmark the cost map of one camera frame at the paper's BEV size (749 x 1476 px, stride 32), in one process on
+the same 2 threads: the seen box in torch against the function as it was before (kept here as the baseline) and
+the straightforward per-tile reference, and the exported bev_cost.onnx in onnxruntime (`evaluate --cost-backend
+onnx`) against torch.
 
-Run: python bench/costmap.py        (targets: equal within 1e-4; median <= 50 ms on this 2-core machine)
+Run: python bench/costmap.py         (targets: torch <= 15 ms; onnxruntime >= 1.0x torch; equal within 1e-4)
+     env $(python scripts/narrow_simd.py) python bench/costmap.py     (torch held to AVX2; onnxruntime cannot be)
 """
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -26,11 +29,13 @@ from workbench.plan.bev import BevProjector
 from workbench.plan.costmap import (
     CostMapConfig,
     _assemble,
+    _box_pixels,
     _fully_convolutional,
     _phi_fully_convolutional,
     cost_map,
     cost_map_per_tile,
     rows_used,
+    seen_box,
     tile_valid_fraction,
 )
 from workbench.sim.camera import Renderer, lighting
@@ -51,58 +56,92 @@ def scene():
     return model, frame, bev, proj
 
 
-def interleaved_ms(fns, repeats: int) -> list[float]:
-    """Median ms of each of `fns`, called in turn `repeats` times after a warm-up call each."""
+def interleaved_ms(fns, repeats: int, clock=time.perf_counter) -> list[float]:
+    """Median ms of each of `fns`, called in turn `repeats` times after a warm-up call each (wall time, or the
+    calling thread's CPU time with clock=time.thread_time)."""
     for fn in fns:
         fn()
     times: list[list[float]] = [[] for _ in fns]
     for _ in range(repeats):
         for fn, t in zip(fns, times):
-            t0 = time.perf_counter()
+            t0 = clock()
             fn()
-            t.append(time.perf_counter() - t0)
+            t.append(clock() - t0)
     return [1e3 * float(np.median(t)) for t in times]
+
+
+@torch.no_grad()
+def baseline_phi(model, bev, last_stride, box, cfg):
+    """The seen box's φ as `_phi_fully_convolutional` computed it before issue 31 (the baseline the new pass is
+    timed and compared against): the box's pixels normalised at full size, then pooled and convolved NCHW."""
+    n = (box[0].stop - box[0].start, box[1].stop - box[1].start)
+    x = torch.from_numpy(np.ascontiguousarray(bev[_box_pixels(box, cfg)])).permute(2, 0, 1).contiguous()[None]
+    feats = model.f_vis.features(x, last_stride=last_stride)[0, :, : n[0], : n[1]]
+    return model.f_vis.embed(feats.permute(1, 2, 0).reshape(-1, feats.shape[0])).numpy().reshape(*n, -1)
+
+
+def simd() -> str:
+    """What each library may use: torch's ATen and oneDNN levels (env settings), onnxruntime's MLAS its own."""
+    return (f"torch ATen {torch.backends.cpu.get_cpu_capability()}, oneDNN "
+            f"{os.environ.get('ONEDNN_MAX_CPU_ISA', 'all this CPU has')}; onnxruntime MLAS: all this CPU has (it "
+            "picks its kernels from CPUID, no setting narrows them)")
 
 
 def main() -> None:
     torch.set_num_threads(2)
+    load0 = os.getloadavg()[0]
     model, frame, bev, proj = scene()
     cfg = CostMapConfig()
     frac = tile_valid_fraction(proj.valid, cfg)
-    fast, ref = cost_map(model, bev, proj, cfg, frac), cost_map_per_tile(model, bev, proj, cfg)
-    diff = float(np.abs(fast.cost - ref.cost).max())
-    t_fast = median_ms(lambda: cost_map(model, bev, proj, cfg, frac), 15)
-    t_ref = median_ms(lambda: cost_map_per_tile(model, bev, proj, cfg), 5)
-    t_bev = median_ms(lambda: proj.project(frame), 15)
-    r, c = fast.cost.shape
-    print(f"BEV {bev.shape[0]} x {bev.shape[1]} px, stride {cfg.stride_px}: {r} x {c} = {r * c} tiles "
-          f"({int(fast.valid.sum())} seen)")
-    print(f"fully convolutional (the seen box): {t_fast:.1f} ms median (target <= 50 ms, >= 20 Hz)")
-    print(f"per-tile reference:  {t_ref:.1f} ms median")
-    print(f"speed-up: {t_ref / t_fast:.1f}x; max |cost difference| {diff:.2e} (target <= 1e-4)")
-    print(f"BEV warp of the frame: {t_bev:.1f} ms median")
-    # What the closed loop saves, bit for bit: only the box around the seen tiles, from a BEV warped only as far
-    # down as they and the seen pixels reach, against the pass over every tile of the whole BEV.
-    whole = (slice(0, frac.shape[0]), slice(0, frac.shape[1]))
     last = _fully_convolutional(model, cfg)
-    rows = rows_used(proj, cfg, frac)
-    t_box, t_whole = interleaved_ms([lambda: cost_map(model, bev, proj, cfg, frac), lambda: _assemble(
-        model, _phi_fully_convolutional(model, bev, last, whole, cfg), frac, proj, cfg)], 15)
-    t_rows, t_all = interleaved_ms([lambda: proj.project(frame, rows=rows), lambda: proj.project(frame)], 15)
-    print(f"seen box ({int(fast.valid.sum())} valid tiles): {t_box:.1f} ms vs every tile {t_whole:.1f} ms: "
-          f"{t_whole / t_box:.2f}x; warp of {rows} rows {t_rows:.1f} ms vs {bev.shape[0]} rows {t_all:.1f} ms: "
-          f"{t_all / t_rows:.2f}x")
+    box = seen_box(frac, cfg)
+
+    def baseline():
+        return _assemble(model, baseline_phi(model, bev, last, box, cfg), frac, proj, cfg, box)
+
+    fast, ref, before = cost_map(model, bev, proj, cfg, frac), cost_map_per_tile(model, bev, proj, cfg), baseline()
+    r, c = fast.cost.shape
+    print(f"SIMD: {simd()}")
+    print(f"BEV {bev.shape[0]} x {bev.shape[1]} px, stride {cfg.stride_px}: {r} x {c} = {r * c} tiles "
+          f"({int(fast.valid.sum())} seen, in a box of {box[0].stop - box[0].start} x {box[1].stop - box[1].start})")
     with tempfile.TemporaryDirectory() as tmp:  # the artifact is what runs: the model saved, then exported
         model.save(Path(tmp) / "model")
         export(Path(tmp) / "model", Path(tmp) / "export")
         onnx = OnnxCosts(Path(tmp) / "export", threads=2)
-        # Interleaved, call for call: on a shared machine the load drifts, and the ratio should not see it.
-        t_onnx, t_torch = interleaved_ms([lambda: onnx(bev, proj, cfg, frac),
-                                          lambda: cost_map(model, bev, proj, cfg, frac)], 15)
+        every = np.ones_like(frac)  # every tile seen: the graph's box is then the whole BEV (as before issue 31)
+        # Interleaved, call for call: on a shared machine the load drifts, and the ratios should not see it.
+        t_new, t_old, t_onnx, t_onnx_all = interleaved_ms([
+            lambda: cost_map(model, bev, proj, cfg, frac), baseline, lambda: onnx(bev, proj, cfg, frac),
+            lambda: onnx(bev, proj, cfg, every)], 20)
         d_onnx = float(np.abs(onnx(bev, proj, cfg, frac).cost - fast.cost).max())
-    print(f"onnxruntime (bev_cost.onnx: every tile, 2 threads): {t_onnx:.1f} ms median vs torch (the seen box) "
-          f"{t_torch:.1f} ms: "
-          f"{t_torch / t_onnx:.2f}x; max |cost difference| {d_onnx:.2e} (target <= 1e-4)")
+        # The same two on one thread, in CPU time: the machine's load changes it little (a busy machine preempts,
+        # it does not make the arithmetic slower), so the ratio holds on a shared machine too.
+        torch.set_num_threads(1)
+        cv2.setNumThreads(1)
+        onnx1 = OnnxCosts(Path(tmp) / "export", threads=1)
+        c_new, c_onnx = interleaved_ms([lambda: cost_map(model, bev, proj, cfg, frac),
+                                        lambda: onnx1(bev, proj, cfg, frac)], 15, clock=time.thread_time)
+        torch.set_num_threads(2)
+        cv2.setNumThreads(2)
+    t_ref = median_ms(lambda: cost_map_per_tile(model, bev, proj, cfg), 5)
+    print(f"torch, the seen box: {t_new:.1f} ms median (target <= 15 ms) vs the baseline (before issue 31) "
+          f"{t_old:.1f} ms: {t_old / t_new:.2f}x; max |cost difference| {np.abs(fast.cost - before.cost).max():.2e}")
+    print(f"per-tile reference:  {t_ref:.1f} ms median: {t_ref / t_new:.1f}x the seen box; max |cost difference| "
+          f"{np.abs(fast.cost - ref.cost).max():.2e} (target <= 1e-4)")
+    print(f"onnxruntime (bev_cost.onnx, the seen box, 2 threads): {t_onnx:.1f} ms median vs torch {t_new:.1f} ms: "
+          f"{t_new / t_onnx:.2f}x (target >= 1.0); max |cost difference| {d_onnx:.2e} (target <= 1e-4)")
+    print(f"one thread, CPU time: onnxruntime {c_onnx:.1f} ms vs torch {c_new:.1f} ms: {c_new / c_onnx:.2f}x")
+    print(f"onnxruntime with every tile seen (the whole BEV, as the graph computed before): {t_onnx_all:.1f} ms")
+    # What the closed loop saves, bit for bit: only the box around the seen tiles, from a BEV warped only as far
+    # down as they and the seen pixels reach, against the pass over every tile of the whole BEV.
+    whole = (slice(0, frac.shape[0]), slice(0, frac.shape[1]))
+    rows = rows_used(proj, cfg, frac)
+    t_box, t_whole = interleaved_ms([lambda: cost_map(model, bev, proj, cfg, frac), lambda: _assemble(
+        model, _phi_fully_convolutional(model, bev, last, whole, cfg), frac, proj, cfg)], 15)
+    t_rows, t_all = interleaved_ms([lambda: proj.project(frame, rows=rows), lambda: proj.project(frame)], 15)
+    print(f"seen box: {t_box:.1f} ms vs every tile {t_whole:.1f} ms: {t_whole / t_box:.2f}x; warp of {rows} rows "
+          f"{t_rows:.1f} ms vs {bev.shape[0]} rows {t_all:.1f} ms: {t_all / t_rows:.2f}x")
+    print(f"load average (1 min) {load0:.2f} before, {os.getloadavg()[0]:.2f} after, on {os.cpu_count()} CPUs")
 
 
 if __name__ == "__main__":

@@ -46,6 +46,9 @@ def environment() -> dict[str, str]:
     if X86 and has_avx2:
         env["OPENBLAS_CORETYPE"] = "Haswell"  # OpenBLAS's AVX2 kernels
         env["ATEN_CPU_CAPABILITY"] = "avx2"
+        # torch's convolutions are oneDNN's and its matrix products MKL's: each dispatches on its own, not on ATen's.
+        env["ONEDNN_MAX_CPU_ISA"] = "AVX2"
+        env["MKL_ENABLE_INSTRUCTIONS"] = "AVX2"
     elif ARM:
         env["OPENBLAS_CORETYPE"] = "ARMV8"  # the generic NEON kernels
         env["ATEN_CPU_CAPABILITY"] = "default"

@@ -47,6 +47,7 @@ def test_the_narrowed_environment_takes_effect():
             assert f"*{name}" in wide["opencv"] and f"*{name}?" in narrow["opencv"]
     if wide["numpy"] and "X86_V3" in wide["numpy"]:  # an x86-64 machine with AVX2: numpy and OpenBLAS stop there
         assert narrow["numpy"] == ["X86_V3"] and env["ATEN_CPU_CAPABILITY"] == "avx2"
+        assert env["ONEDNN_MAX_CPU_ISA"] == env["MKL_ENABLE_INSTRUCTIONS"] == "AVX2"
         assert narrow["openblas"] == ["Haswell"]
         assert "*AVX2" in narrow["opencv"] and not [f for f in narrow["opencv"] if "AVX512" in f and "?" not in f]
 

@@ -28,7 +28,8 @@ from workbench.models.model import PaternModel, load
 from workbench.models.networks import Architecture
 from workbench.plan.bev import BevConfig, BevProjector
 from workbench.plan.costmap import CostMapConfig, cost_map, tile_valid_fraction
-from workbench.sim.simulate import SimConfig
+from workbench.sim.camera import Renderer, lighting
+from workbench.sim.simulate import SimConfig, plan
 from workbench.viz.frames import geometry
 from workbench.viz.source import open_source
 
@@ -86,6 +87,39 @@ def test_bev_graph_equals_cost_map_on_the_sample_recordings(exported, trained_mo
             src.rec.close()
     assert n == 3 * len(RECORDINGS)
     assert worst <= TOLERANCE
+
+
+@pytest.fixture(scope="module")
+def env1_bev() -> tuple[np.ndarray, BevProjector]:
+    """A rendered camera frame of evaluation world 1 (concrete, grass and rocks in view), its BEV and projector."""
+    sim = plan(SimConfig("env1", seed=0))
+    rig, bh = sim.config.rig, sim.config.robot.body_height
+    renderer = Renderer(sim.world, rig, lighting("day"), bh, np.zeros(1), np.random.default_rng(0))
+    proj = BevProjector(rig.camera(), planar_pose(0, 0, 0, bh) @ rig.t_body_optical(bh))
+    return proj.project(cv2.cvtColor(renderer.render(0, 5.0, -2.0, -0.35, 0.0), cv2.COLOR_BGR2RGB)), proj
+
+
+def test_bev_graph_finds_the_seen_box_in_the_valid_fraction(exported, trained_model, env1_bev):
+    """The graph computes only the box of tiles the valid fraction says were seen, wherever it lies: none (every
+    tile unknown), one tile in a corner of the grid (the box's pixels end at the BEV's edge), a thin strip, and
+    tiles scattered over the grid with unseen ones inside their box."""
+    model, onnx, cfg = load(trained_model), OnnxCosts(exported), CostMapConfig()
+    bev, proj = env1_bev
+    rng = np.random.default_rng(5)
+    corners = np.zeros((22, 45), np.float32)
+    corners[0, 0] = corners[21, 44] = 1.0
+    strip = np.zeros((22, 45), np.float32)
+    strip[3:17, 30] = 0.6
+    last = np.pad(np.ones((1, 1), np.float32), ((21, 0), (44, 0)))
+    cases = {"none": np.zeros((22, 45), np.float32), "last tile": last, "corners": corners, "strip": strip,
+             "scattered": rng.random((22, 45)).astype(np.float32)}
+    for name, frac in cases.items():
+        want, got = cost_map(model, bev, proj, cfg, frac), onnx(bev, proj, cfg, frac)
+        assert np.array_equal(got.valid, frac >= 0.5), name
+        assert np.all(got.cost[~got.valid] == cfg.unknown_cost), name
+        assert np.abs(got.cost - want.cost).max() <= TOLERANCE, name
+        if got.valid.sum() > 10:  # real costs, not a constant
+            assert got.cost[got.valid].std() > 0.005, name
 
 
 def test_export_json_says_how_to_call_both_graphs(exported, trained_model):

@@ -13,6 +13,7 @@ from workbench.plan.costmap import (
     cost_map,
     cost_map_per_tile,
     extract_tiles,
+    pooled_mean,
     rows_used,
     seen_box,
     tile_valid_fraction,
@@ -94,3 +95,14 @@ def test_cost_map_follows_the_operators_ranking(env1_frame, trained_model):
            if (whole & pure & (centre == i)).sum() >= 3}
     assert set(med) == {"concrete", "grass", "marble_rocks"}
     assert med["concrete"] < med["grass"] < med["marble_rocks"]
+
+
+@pytest.mark.parametrize("pool", [1, 2, 4, 8])
+def test_pooling_the_integers_is_avg_pool_bit_for_bit(pool):
+    """The cost map pools a box's bytes in OpenCV (HWC) and the exported graph in avg_pool2d (NCHW): the same bits,
+    so both feed the convolutions the same input."""
+    px = np.random.default_rng(pool).integers(0, 256, (64 * 3, 64 * 5, 3), dtype=np.uint8)
+    want = torch.nn.functional.avg_pool2d(torch.from_numpy(px).permute(2, 0, 1)[None].float(), pool)[0]
+    got = pooled_mean(px, pool)
+    assert got.shape == (px.shape[0] // pool, px.shape[1] // pool, 3) and got.dtype == np.float32
+    assert np.array_equal(got, want.permute(1, 2, 0).numpy())

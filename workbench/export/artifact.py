@@ -108,11 +108,17 @@ def _check(model: PaternModel, patch_onnx: Path, bev_onnx: Path, cfg: ExportConf
     want = model.cost(patches)
     b = cfg.bev
     bev = rng.integers(0, 256, (b.height_px, b.width_px, 3), dtype=np.uint8)
-    frac = np.ones(grid, np.float32)
-    grid_got = session(bev_onnx).run(["cost"], {"bev": bev, "valid_fraction": frac})[0]
-    with torch.no_grad():
-        grid_want = BevCost(model, cfg.costmap, grid)(torch.from_numpy(bev), torch.from_numpy(frac)).numpy()
-    worst = max(float(np.abs(got - want).max()), float(np.abs(grid_got - grid_want).max()))
+    # Every tile seen, and a few of a box inside the grid: the graph computes only the box the fraction gives.
+    part = np.zeros(grid, np.float32)
+    part[grid[0] // 3: grid[0] // 2 + 1, grid[1] // 4: grid[1] // 2 + 1] = rng.random((grid[0] // 2 + 1 - grid[0] // 3,
+                                                                                     grid[1] // 2 + 1 - grid[1] // 4))
+    worst = float(np.abs(got - want).max())
+    bev_session, bev_cost = session(bev_onnx), BevCost(model, cfg.costmap, grid)
+    for frac in (np.ones(grid, np.float32), part):
+        grid_got = bev_session.run(["cost"], {"bev": bev, "valid_fraction": frac})[0]
+        with torch.no_grad():
+            grid_want = bev_cost(torch.from_numpy(bev), torch.from_numpy(frac)).numpy()
+        worst = max(worst, float(np.abs(grid_got - grid_want).max()))
     if not worst <= cfg.tolerance:
         raise WorkbenchError(f"the exported graphs differ from the model by {worst:.2e} in cost (more than "
                              f"{cfg.tolerance:g}); nothing was written")

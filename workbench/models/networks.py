@@ -53,6 +53,11 @@ class VisualEncoder(nn.Module):
         x = x - 0.5
         if self.pool > 1:
             x = F.avg_pool2d(x, self.pool)
+        return self.convolve(x, last_stride)
+
+    def convolve(self, x: torch.Tensor, last_stride: int = 2) -> torch.Tensor:
+        """The convolutions of `features` on its normalised, pooled input (NCHW, any memory format: a channels-last
+        one runs ~2x faster in oneDNN and gives channels-last features)."""
         for i, conv in enumerate(self.layers()):
             stride = last_stride if i == len(self.convs) - 1 else conv.stride
             x = F.relu(F.conv2d(x, conv.weight, conv.bias, stride=stride, padding=conv.padding))

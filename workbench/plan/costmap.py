@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from ..models.model import PaternModel
+from ..models.networks import VisualEncoder
 from .bev import BevProjector
 
 
@@ -104,13 +105,29 @@ def _box_pixels(box: tuple[slice, slice], cfg: CostMapConfig) -> tuple[slice, sl
     return slice(r.start * s, (r.stop - 1) * s + t), slice(c.start * s, (c.stop - 1) * s + t)
 
 
-@torch.no_grad()
+def pooled_mean(pixels: np.ndarray, pool: int) -> np.ndarray:
+    """uint8 HWC pixels (H, W divisible by `pool`) averaged over pool x pool blocks, float32 HWC: an exact mean
+    (a sum of at most 64 integers, times 1/pool², a power of 2), the same bits as `avg_pool2d` of the integers."""
+    x = pixels.astype(np.float32)
+    if pool == 1:
+        return x
+    return cv2.resize(x, (x.shape[1] // pool, x.shape[0] // pool), interpolation=cv2.INTER_AREA)
+
+
+def trunk_of_pooled(f_vis: VisualEncoder, pooled: torch.Tensor, last_stride: int) -> torch.Tensor:
+    """The trunk's features (`VisualEncoder.features`) of BEV pixels already averaged pool x pool, 0-255 (NCHW):
+    normalised after pooling, on 4x fewer values (the same up to rounding, ~1e-7 in cost)."""
+    return f_vis.convolve(pooled / 255.0 - 0.5, last_stride=last_stride)
+
+
+@torch.inference_mode()
 def _phi_fully_convolutional(model: PaternModel, bev: np.ndarray, last_stride: int, box: tuple[slice, slice],
                              cfg: CostMapConfig) -> np.ndarray:
     n = (box[0].stop - box[0].start, box[1].stop - box[1].start)
-    # Channels first in memory: pooling a channels-last view of 3 channels takes twice as long (same values).
-    x = torch.from_numpy(np.ascontiguousarray(bev[_box_pixels(box, cfg)])).permute(2, 0, 1).contiguous()[None]
-    feats = model.f_vis.features(x, last_stride=last_stride)[0, :, : n[0], : n[1]]
+    # Pooled first, on the integers (4x fewer values to normalise), then the convolutions channels-last: the HWC
+    # array is an NHWC tensor as it is, and oneDNN's channels-last kernels take half the time of NCHW's here.
+    x = torch.from_numpy(pooled_mean(bev[_box_pixels(box, cfg)], model.f_vis.pool))[None].permute(0, 3, 1, 2)
+    feats = trunk_of_pooled(model.f_vis, x, last_stride)[0, :, : n[0], : n[1]]
     return model.f_vis.embed(feats.permute(1, 2, 0).reshape(-1, feats.shape[0])).numpy().reshape(*n, -1)
 
 
