@@ -56,6 +56,9 @@ def scene():
     return model, frame, bev, proj
 
 
+FASTEST: dict[int, float] = {}  # id(fn) -> its fastest call, ms: on a loaded machine, nearer what an idle one takes
+
+
 def interleaved_ms(fns, repeats: int, clock=time.perf_counter) -> list[float]:
     """Median ms of each of `fns`, called in turn `repeats` times after a warm-up call each (wall time, or the
     calling thread's CPU time with clock=time.thread_time)."""
@@ -67,6 +70,7 @@ def interleaved_ms(fns, repeats: int, clock=time.perf_counter) -> list[float]:
             t0 = clock()
             fn()
             t.append(clock() - t0)
+    FASTEST.update({id(fn): 1e3 * min(t) for fn, t in zip(fns, times)})
     return [1e3 * float(np.median(t)) for t in times]
 
 
@@ -110,9 +114,10 @@ def main() -> None:
         onnx = OnnxCosts(Path(tmp) / "export", threads=2)
         every = np.ones_like(frac)  # every tile seen: the graph's box is then the whole BEV (as before issue 31)
         # Interleaved, call for call: on a shared machine the load drifts, and the ratios should not see it.
-        t_new, t_old, t_onnx, t_onnx_all = interleaved_ms([
-            lambda: cost_map(model, bev, proj, cfg, frac), baseline, lambda: onnx(bev, proj, cfg, frac),
-            lambda: onnx(bev, proj, cfg, every)], 20)
+        timed = [lambda: cost_map(model, bev, proj, cfg, frac), baseline, lambda: onnx(bev, proj, cfg, frac),
+                 lambda: onnx(bev, proj, cfg, every)]
+        t_new, t_old, t_onnx, t_onnx_all = interleaved_ms(timed, 20)
+        f_new, f_old, f_onnx = (FASTEST[id(fn)] for fn in timed[:3])
         d_onnx = float(np.abs(onnx(bev, proj, cfg, frac).cost - fast.cost).max())
         # The same two on one thread, in CPU time: the machine's load changes it little (a busy machine preempts,
         # it does not make the arithmetic slower), so the ratio holds on a shared machine too.
@@ -126,6 +131,7 @@ def main() -> None:
     t_ref = median_ms(lambda: cost_map_per_tile(model, bev, proj, cfg), 5)
     print(f"torch, the seen box: {t_new:.1f} ms median (target <= 15 ms) vs the baseline (before issue 31) "
           f"{t_old:.1f} ms: {t_old / t_new:.2f}x; max |cost difference| {np.abs(fast.cost - before.cost).max():.2e}")
+    print(f"  fastest calls: torch {f_new:.1f} ms, the baseline {f_old:.1f} ms, onnxruntime {f_onnx:.1f} ms")
     print(f"per-tile reference:  {t_ref:.1f} ms median: {t_ref / t_new:.1f}x the seen box; max |cost difference| "
           f"{np.abs(fast.cost - ref.cost).max():.2e} (target <= 1e-4)")
     print(f"onnxruntime (bev_cost.onnx, the seen box, 2 threads): {t_onnx:.1f} ms median vs torch {t_new:.1f} ms: "
