@@ -119,15 +119,16 @@ def main() -> None:
         t_new, t_old, t_onnx, t_onnx_all = interleaved_ms(timed, 20)
         f_new, f_old, f_onnx = (FASTEST[id(fn)] for fn in timed[:3])
         d_onnx = float(np.abs(onnx(bev, proj, cfg, frac).cost - fast.cost).max())
-        # The same two on one thread, in CPU time: the machine's load changes it little (a busy machine preempts,
-        # it does not make the arithmetic slower), so the ratio holds on a shared machine too.
+        # The same two on one thread, in CPU time: a busy machine preempts a thread rather than slowing it, so the
+        # load changes this far less than wall time (here ~22 ms at load 4, ~30 at load 13: caches are shared).
+        cv_threads = cv2.getNumThreads()
         torch.set_num_threads(1)
         cv2.setNumThreads(1)
         onnx1 = OnnxCosts(Path(tmp) / "export", threads=1)
         c_new, c_onnx = interleaved_ms([lambda: cost_map(model, bev, proj, cfg, frac),
                                         lambda: onnx1(bev, proj, cfg, frac)], 15, clock=time.thread_time)
         torch.set_num_threads(2)
-        cv2.setNumThreads(2)
+        cv2.setNumThreads(cv_threads)
     t_ref = median_ms(lambda: cost_map_per_tile(model, bev, proj, cfg), 5)
     print(f"torch, the seen box: {t_new:.1f} ms median (target <= 15 ms) vs the baseline (before issue 31) "
           f"{t_old:.1f} ms: {t_old / t_new:.2f}x; max |cost difference| {np.abs(fast.cost - before.cost).max():.2e}")
