@@ -110,8 +110,8 @@ def _check(model: PaternModel, patch_onnx: Path, bev_onnx: Path, cfg: ExportConf
     bev = rng.integers(0, 256, (b.height_px, b.width_px, 3), dtype=np.uint8)
     # Every tile seen, and a few of a box inside the grid: the graph computes only the box the fraction gives.
     part = np.zeros(grid, np.float32)
-    part[grid[0] // 3: grid[0] // 2 + 1, grid[1] // 4: grid[1] // 2 + 1] = rng.random((grid[0] // 2 + 1 - grid[0] // 3,
-                                                                                     grid[1] // 2 + 1 - grid[1] // 4))
+    inside = part[grid[0] // 3: grid[0] // 2 + 1, grid[1] // 4: grid[1] // 2 + 1]
+    inside[:] = rng.random(inside.shape)
     worst = float(np.abs(got - want).max())
     bev_session, bev_cost = session(bev_onnx), BevCost(model, cfg.costmap, grid)
     for frac in (np.ones(grid, np.float32), part):

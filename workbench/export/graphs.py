@@ -26,7 +26,7 @@ class BevCost(nn.Module):
     """uint8 RGB BEV (H, W, 3) and the tiles' valid fraction (R, C) -> the tile cost grid (R, C), unknown_cost where
     less than min_valid of a tile was seen. Only the box around the seen tiles (`plan.costmap.seen_box`, found from
     the valid fraction inside the graph) is computed: one fully convolutional pass over its pixels where the trunk
-    allows it (valid convolutions, as `cost_map`), else each of its tiles cut out (unfold) and embedded on its own
+    allows it (valid convolutions, as `cost_map`), else each of its tiles cut out and embedded on its own
     (`cost_map_per_tile`). Every tile outside the box is unseen, so unknown_cost whatever it shows."""
 
     def __init__(self, model: PaternModel, cfg: CostMapConfig, grid: tuple[int, int]):
