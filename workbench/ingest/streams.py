@@ -13,6 +13,7 @@ from ..ros.reader import Recording, stamp_ns
 from ..ros.reader import field as msg_field
 from .robot import PRESETS, SPOT, RobotDescription, short_joint
 from .topics import Roles
+from .wire import imu_fields
 
 
 @dataclass
@@ -69,12 +70,13 @@ class _Collector:
         self._v_blocks: list[np.ndarray] = []
 
     def add(self, header, log_ns: int, values) -> None:
-        if header is None:  # a type without a header (FootStateArray): the log time is all there is
-            t = log_ns
-        else:
-            t = stamp_ns(header)
-            if t == 0:
-                t, self.log_fallback = log_ns, self.log_fallback + 1
+        # a type without a header (FootStateArray): the log time is all there is
+        self.add_stamped(log_ns if header is None else stamp_ns(header), log_ns, values)
+
+    def add_stamped(self, t: int, log_ns: int, values) -> None:
+        """`add` with the header's stamp `t` read already (0: none, the log time is used)."""
+        if t == 0:
+            t, self.log_fallback = log_ns, self.log_fallback + 1
         self.t.append(t)
         self.v.append(values)
         if len(self.t) >= self.BLOCK:
@@ -180,11 +182,20 @@ def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -
     bad_joints, seen_joints = 0, list[str]()
     topics = [t for t in (roles.imu, roles.joints, roles.feet, roles.odometry, roles.camera, roles.camera_info,
                           roles.tf_static, roles.tf) if t]
-    for m in rec.messages(topics):
+    imu_wire: bool | None = None  # whether the IMU's bytes are read directly (None: not yet known)
+    for m in rec.messages(topics, raw=[roles.imu] if roles.imu else []):
         msg = m.msg
         if m.topic == roles.imu:
-            w, a = msg.angular_velocity, msg.linear_acceleration
-            imu.add(msg.header, m.log_time_ns, (w.x, w.y, a.z))
+            imu_v = imu_fields(msg.data, msg.wire) if imu_wire is not False else None
+            if imu_v is None or imu_wire is None:
+                if (full := msg.decode()) is None:
+                    continue  # does not decode: the reader has a warning for it
+                w, a = full.angular_velocity, full.linear_acceleration
+                decoded = (stamp_ns(full.header), w.x, w.y, a.z)
+                if imu_v is not None:  # the first message read both ways: is the log's Imu the standard one?
+                    imu_wire = imu_v == decoded
+                imu_v = decoded
+            imu.add_stamped(imu_v[0], m.log_time_ns, imu_v[1:])
         elif m.topic == roles.joints:
             values = _joint_values(msg, robot)
             if values is None:

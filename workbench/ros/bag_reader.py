@@ -6,8 +6,9 @@ from __future__ import annotations
 import base64
 import json
 import sqlite3
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from contextlib import closing
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,7 @@ from ..errors import WorkbenchError
 from .anyreader import Reader
 from .bag_scan import ScanSource, bag_typestore, lost_warnings, recovery_warning, scan_bag, scan_stats
 from .mcap_index import indexed_stats
-from .recording import READ_ERRORS, Message, Recording, TopicStats, add_stats, one_line, ros2_name
+from .recording import READ_ERRORS, Message, Raw, Recording, TopicStats, add_stats, one_line, ros2_name
 from .timespan import clip_outliers
 from .typestore import typestore
 from .writer import sidecar_path
@@ -126,7 +127,7 @@ def open_rosbags(path: Path, fmt: str, storage: str | None, extras: Extras, info
             add_stats(stats, topic, TopicStats("", 0, first, last))
         metadata, attachments, warnings = extras
         return Recording(path, fmt, "ros1" if fmt == "bag" else "ros2", storage, stats, metadata, attachments,
-                         list(warnings), _RosbagsSource(reader), {c.topic: why for c, why in reader.skipped})
+                         list(warnings), _RosbagsSource(reader, path), {c.topic: why for c, why in reader.skipped})
     except BaseException:
         reader.close()
         raise
@@ -188,18 +189,21 @@ def _indexed_times(reader: Reader, path: Path, info: dict | None) -> Times | Non
 
 
 class _RosbagsSource:
-    def __init__(self, reader: Reader):
-        self.reader = reader
+    def __init__(self, reader: Reader, path: Path):
+        self.reader, self.path = reader, path
 
-    def messages(self, wanted: set[str] | None) -> Iterator[Message]:
+    def messages(self, wanted: set[str] | None, raw: Collection[str] = ()) -> Iterator[Message]:
         conns = [c for c in self.reader.connections if wanted is None or c.topic in wanted]
         if not conns:  # AnyReader reads an empty connection filter as "all connections"
             return
-        for conn, t, raw in self.reader.messages(connections=conns):
-            if not isinstance(raw, (bytes, bytearray, memoryview)):  # a damaged .db3 row: sqlite keeps any type
-                raise ValueError(f"a message on {conn.topic} at {t} ns is stored as {type(raw).__name__}, not bytes")
+        wire = "cdr" if self.reader.is2 else "ros1"
+        for conn, t, data in self.reader.messages(connections=conns):
+            if not isinstance(data, (bytes, bytearray, memoryview)):  # a damaged .db3 row: sqlite keeps any type
+                raise ValueError(f"a message on {conn.topic} at {t} ns is stored as {type(data).__name__}, not bytes")
             msgtype = ros2_name(conn.msgtype)  # a ROS2 folder's metadata may say sensor_msgs/Imu
-            yield Message(conn.topic, msgtype, t, self.reader.deserialize(raw, msgtype))
+            yield Message(conn.topic, msgtype, t,
+                          Raw(data, wire, partial(self.reader.deserialize, data, msgtype), self.path)
+                          if conn.topic in raw else self.reader.deserialize(data, msgtype))
 
     def close(self) -> None:
         if self.reader.stack is not None:

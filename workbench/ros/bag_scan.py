@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import bz2
 import struct
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import IO
 
@@ -22,7 +23,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.msg import normalize_msgtype
 from rosbags.typesys.store import Typestore
 
-from .recording import READ_ERRORS, Message, TopicStats, add_stats, one_line
+from .recording import READ_ERRORS, Message, Raw, TopicStats, add_stats, one_line
 
 MAGIC = b"#ROSBAG V2.0\n"
 OP_MESSAGE, OP_BAG_HEADER, OP_INDEX, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTION = 2, 3, 4, 5, 6, 7
@@ -279,7 +280,7 @@ class ScanSource:
         self.order = sorted((e for e in scan.entries if e.conn in scan.connections),
                             key=lambda e: (e.time, e.chunk, e.offset))
 
-    def messages(self, wanted: set[str] | None) -> Iterator[Message]:
+    def messages(self, wanted: set[str] | None, raw: Collection[str] = ()) -> Iterator[Message]:
         current, data = -1, b""
         with open(self.path, "rb") as f:
             for e in self.order:
@@ -293,7 +294,9 @@ class ScanSource:
                 (n,) = struct.unpack_from("<I", data, e.offset)
                 (size,) = struct.unpack_from("<I", data, e.offset + 4 + n)
                 body = data[e.offset + 8 + n: e.offset + 8 + n + size]
-                yield Message(conn.topic, conn.msgtype, e.time, self.store.deserialize_ros1(body, conn.msgtype))
+                yield Message(conn.topic, conn.msgtype, e.time,
+                              Raw(body, "ros1", partial(self.store.deserialize_ros1, body, conn.msgtype), self.path)
+                              if conn.topic in raw else self.store.deserialize_ros1(body, conn.msgtype))
 
     def close(self) -> None:
         pass  # each messages() call opens and closes its own file

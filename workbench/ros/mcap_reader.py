@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import heapq
 import struct
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Collection, Iterable, Iterator
+from functools import partial
 from pathlib import Path
 from typing import IO, Any, NamedTuple
 
@@ -21,6 +22,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 
 from ..errors import WorkbenchError
 from .anyreader import schema_kind
+from .mcap_chunk import chunk_messages
 from .mcap_index import (
     MAGIC_SIZE,
     ChunkEntry,
@@ -32,7 +34,17 @@ from .mcap_index import (
     summary_crc_ok,
     verify_chunks,
 )
-from .recording import READ_ERRORS, SCHEMA_ERRORS, Message, Recording, TopicStats, add_stats, one_line, ros2_name
+from .recording import (
+    READ_ERRORS,
+    SCHEMA_ERRORS,
+    Message,
+    Raw,
+    Recording,
+    TopicStats,
+    add_stats,
+    one_line,
+    ros2_name,
+)
 from .ros1_decoder import Ros1DecoderFactory
 from .ros2_decoder import Ros2CdrDecoderFactory
 from .timespan import clip_outliers
@@ -268,9 +280,9 @@ class _McapSource:
         self.decoders: dict[int, Callable[[bytes], Any]] = {}
         self.skipped: set[str] = set()  # topics whose messages are not read (the recording warns of each)
 
-    def messages(self, wanted: set[str] | None) -> Iterator[Message]:
+    def messages(self, wanted: set[str] | None, raw: Collection[str] = ()) -> Iterator[Message]:
         if not self.streamed:
-            yield from self._decoded(self._indexed(wanted))
+            yield from self._decoded(self._indexed(wanted), raw)
             return
         stream = _Stream(self.path)
         items: Iterable[Item] = (
@@ -278,7 +290,7 @@ class _McapSource:
             and (ch := stream.channels.get(r.channel_id)) and self._wanted(ch, wanted))
         if not self.in_order:  # file order is log-time order in most recordings; only otherwise hold and sort
             items = sorted(items, key=lambda item: item[2].log_time)
-        yield from self._decoded(items)
+        yield from self._decoded(items, raw)
 
     def _wanted(self, channel: Channel, wanted: set[str] | None) -> bool:
         return (wanted is None or channel.topic in wanted) and channel.topic not in self.skipped
@@ -295,27 +307,34 @@ class _McapSource:
                 while held and held[0][0] < c.start_ns:
                     yield heapq.heappop(held)[3]
                 try:
-                    records = breakup_chunk(read_chunk(f, c.offset), validate_crc=True)
+                    records = chunk_messages(read_chunk(f, c.offset), ids)
                 except READ_ERRORS as exc:  # changed since it was opened
                     self._warn(_lost_chunk(c.start_ns, c.end_ns, self.origin_ns, c.offset, chunk_problem(exc), c.count))
                     continue
                 for i, r in enumerate(records):
-                    if isinstance(r, McapMessage) and r.channel_id in ids:
-                        ch = self.channels[r.channel_id]
-                        heapq.heappush(held, (r.log_time, c.offset, i, (self.schemas.get(ch.schema_id), ch, r)))
+                    ch = self.channels[r.channel_id]
+                    heapq.heappush(held, (r.log_time, c.offset, i, (self.schemas.get(ch.schema_id), ch, r)))
         while held:
             yield heapq.heappop(held)[3]
 
-    def _decoded(self, items: Iterable[Item]) -> Iterator[Message]:
+    def _decoded(self, items: Iterable[Item], raw: Collection[str] = ()) -> Iterator[Message]:
         failed: dict[str, tuple[int, int, str]] = {}  # topic -> messages that did not decode, first time, why
+
+        def decoded(decode: Callable[[bytes], Any], m: McapMessage, topic: str) -> Any:
+            try:
+                return decode(m.data)
+            except READ_ERRORS as exc:  # this message's bytes, not its definition: the rest still decode
+                n, first, why = failed.get(topic, (0, m.log_time, one_line(exc)))
+                failed[topic] = (n + 1, first, why)
+                return None
+
         try:
             for schema, channel, m in items:
                 decode = self._decoder(schema, channel)
-                try:
-                    msg = decode(m.data)
-                except READ_ERRORS as exc:  # this message's bytes, not its definition: the rest still decode
-                    n, first, why = failed.get(channel.topic, (0, m.log_time, one_line(exc)))
-                    failed[channel.topic] = (n + 1, first, why)
+                if channel.topic in raw and channel.message_encoding in ("cdr", "ros1"):
+                    msg: Any = Raw(m.data, channel.message_encoding, partial(decoded, decode, m, channel.topic),
+                                   self.path)
+                elif (msg := decoded(decode, m, channel.topic)) is None:
                     continue
                 yield Message(channel.topic, _type_of(schema), m.log_time, msg)
         finally:

@@ -7,7 +7,7 @@ import importlib
 import re
 import sqlite3
 import struct
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Collection, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -104,7 +104,26 @@ class Message:
     topic: str
     msgtype: str
     log_time_ns: int
-    msg: Any
+    msg: Any  # the decoded message, or a Raw one where `Recording.messages(raw=...)` asked for its topic
+
+
+class Raw:
+    """A message left undecoded: its serialized bytes and their wire format, for a reader of a few fixed fields
+    (ingest's 200 Hz IMU) that need not build the whole message; `decode()` gives the message as the reader
+    would have. A message that does not decode is what it is to the reader: an MCAP reader skips it with a warning
+    (None here), a bag reader stops with a one-line error (raised here)."""
+
+    __slots__ = ("_decode", "_path", "data", "wire")
+
+    def __init__(self, data: bytes | memoryview, wire: str, decode: Callable[[], Any], path: Path):
+        self.data, self.wire = data, wire  # wire: "cdr" (ROS2, encapsulation header first) or "ros1"
+        self._decode, self._path = decode, path
+
+    def decode(self) -> Any:
+        try:
+            return self._decode()
+        except READ_ERRORS as exc:  # as Recording.messages words what a reader raises
+            raise WorkbenchError(f"cannot read messages: {one_line(exc)}", self._path) from exc
 
 
 def ros2_name(typename: str) -> str:
@@ -142,7 +161,7 @@ def is_damage(warning: str) -> bool:
 class Source(Protocol):
     """Where a Recording's messages come from: one per format."""
 
-    def messages(self, wanted: set[str] | None) -> Iterator[Message]: ...
+    def messages(self, wanted: set[str] | None, raw: Collection[str] = ()) -> Iterator[Message]: ...
 
     def close(self) -> None: ...
 
@@ -168,11 +187,12 @@ class Recording:
         if not any(t.count for t in self.topics):
             self.warnings.append("no messages in this recording")
 
-    def messages(self, topics: Iterable[str] | None = None) -> Iterator[Message]:
-        """Decoded messages in log-time order, of `topics` only if given (unknown names match nothing)."""
+    def messages(self, topics: Iterable[str] | None = None, raw: Collection[str] = ()) -> Iterator[Message]:
+        """Decoded messages in log-time order, of `topics` only if given (unknown names match nothing); those on
+        the `raw` topics are left undecoded (`Raw`)."""
         wanted = None if topics is None else ({topics} if isinstance(topics, str) else set(topics))
         try:
-            yield from self._source.messages(wanted)
+            yield from self._source.messages(wanted, frozenset(raw))
         except READ_ERRORS as exc:
             raise WorkbenchError(f"cannot read messages: {one_line(exc)}", self.path) from exc
 
