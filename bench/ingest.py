@@ -1,8 +1,23 @@
-"""Benchmark ingest: log seconds per wall second on one core, the ratio to the decode floor measured in the
-same run (read every message + decode every camera frame), and peak memory for a 1- vs a 10-minute log.
+"""Benchmark ingest: log seconds per second of one core for each sample log, against its decode floor measured in
+the same run, and peak memory for a 1- vs a 10-minute log.
 
-Run: python bench/ingest.py [--skip-memory]
-Targets: >= 30x real time on one core; ingest / floor <= 1.5; peak memory 10 min / 1 min <= 1.3.
+The floor is what any ingest of the log must do: open it and read every message, each decoded as the reader
+decodes it, and decode each camera frame that the samples use, once (whatever number of samples use it; the
+frames no sample uses are not decoded, as ingest decodes none of them). Ingest does less than the floor's
+reading (it reads the 200 Hz IMU's fields from the bytes) and more besides (sampling, features, warping,
+writing and hashing the dataset). Frames are decoded whole by both (the patches need rows 237-479 of 480):
+OpenCV's imdecode has no partial decode, and none of the libjpeg-turbo bindings on PyPI gives one on x86-64 and
+aarch64 alike: PyTurboJPEG 2 calls a system libturbojpeg >= 3.0 (Debian 12 ships 2.1.5, whose API crops only
+by lossless transform), simplejpeg 1.9 bundles libjpeg-turbo without a crop, turbojpeg 0.0.2 bundles
+libturbojpeg 3 for x86-64 alone, without a crop either.
+
+Each log is opened once before timing: message definitions are parsed and their deserializers generated once
+per process (as for a worker ingesting many recordings of one robot). Floor and ingest alternate, best of
+--repeat each; times are of CPU (this process, one thread), and wall beside them, with the load average: on a
+shared machine the CPU figure is the one to read against the targets, on an idle one the two agree.
+
+Run: python bench/ingest.py [--skip-memory] [--repeat N]
+Targets: >= 30x real time per core on each log; ingest / floor <= 1.2; peak memory 10 min / 1 min <= 1.3.
 """
 
 from __future__ import annotations
@@ -23,8 +38,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from workbench.ingest.calibration import calibrate
 from workbench.ingest.config import IngestConfig
+from workbench.ingest.patches import decode_image
 from workbench.ingest.pipeline import Labels, ingest_recording
+from workbench.ingest.samples import usable_samples
+from workbench.ingest.streams import read_streams
+from workbench.ingest.topics import resolve
 from workbench.ros.reader import open_recording
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,21 +60,41 @@ print(len(load(out)), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """  # the whole `workbench ingest` command, merge included, in a fresh process
 
 
-def decode_floor(path: Path) -> float:
-    t0 = time.perf_counter()
+def used_frames(path: Path) -> tuple[str, list[int]]:
+    """The camera topic and the log-order index of each frame some sample uses, as ingest plans them."""
+    config = IngestConfig()
     with open_recording(path) as rec:
+        roles = resolve(rec, config.topics, config.robot)
+        streams = read_streams(rec, roles, config.robot)
+        calib, _ = calibrate(streams, config.camera_fallback, config.ground_z)
+        frames = usable_samples(streams, calib, config).plan.frames
+    return roles.camera, sorted(int(streams.camera_log_order[f]) for f in np.unique(frames[frames >= 0]))
+
+
+def decode_floor(path: Path, camera: str, frames: list[int]) -> tuple[float, float]:
+    """(CPU, wall) seconds to read every message and decode each used frame once."""
+    wanted, c0, w0 = set(frames), time.process_time(), time.perf_counter()
+    with open_recording(path) as rec:
+        k = 0
         for m in rec.messages():
-            if m.msgtype.endswith("CompressedImage"):
-                cv2.imdecode(np.frombuffer(bytes(m.msg.data), np.uint8), cv2.IMREAD_COLOR)
-    return time.perf_counter() - t0
+            if m.topic == camera:
+                if k in wanted:
+                    decode_image(m.msg, m.msgtype)
+                k += 1
+    return time.process_time() - c0, time.perf_counter() - w0
 
 
-def ingest_time(path: Path, tmp: Path) -> tuple[float, float]:
+def ingest_time(path: Path, tmp: Path) -> tuple[float, float, float]:
+    """(CPU, wall, log) seconds of one ingest."""
     out = tmp / f"ds-{path.name}"
     shutil.rmtree(out, ignore_errors=True)
-    t0 = time.perf_counter()
+    c0, w0 = time.process_time(), time.perf_counter()
     rep = ingest_recording(path, out, IngestConfig(), Labels(), "0")
-    return time.perf_counter() - t0, rep.seconds
+    return time.process_time() - c0, time.perf_counter() - w0, rep.seconds
+
+
+def load() -> str:
+    return f"{os.getloadavg()[0]:.1f}"
 
 
 def main() -> None:
@@ -64,17 +104,24 @@ def main() -> None:
     args = ap.parse_args()
     cv2.setNumThreads(1)
     logs = sorted(p for p in (ROOT / "recordings").iterdir() if p.suffix in (".mcap", ".bag"))
-    print(f"{'recording':<28} {'log s':>6} {'floor s':>8} {'ingest s':>9} {'x real time':>11} {'ingest/floor':>12}")
-    tot_log = tot_ing = tot_floor = 0.0
+    print(f"{'recording':<26} {'log s':>5} {'frames':>7} {'floor s':>7} {'ingest s':>8} {'x real time':>11} "
+          f"{'ingest/floor':>12} {'wall: floor':>11} {'ingest':>6} {'x':>5}  load")
+    tot = np.zeros(5)
     with tempfile.TemporaryDirectory() as tmp:
         for path in logs:
-            floor = min(decode_floor(path) for _ in range(args.repeat))
-            runs = [ingest_time(path, Path(tmp)) for _ in range(args.repeat)]
-            wall, secs = min(r[0] for r in runs), runs[0][1]
-            tot_log, tot_ing, tot_floor = tot_log + secs, tot_ing + wall, tot_floor + floor
-            print(f"{path.name:<28} {secs:6.1f} {floor:8.3f} {wall:9.3f} {secs / wall:11.1f} {wall / floor:12.2f}")
-        print(f"{'all':<28} {tot_log:6.1f} {tot_floor:8.3f} {tot_ing:9.3f} {tot_log / tot_ing:11.1f} "
-              f"{tot_ing / tot_floor:12.2f}")
+            camera, frames = used_frames(path)  # also the untimed first open: definitions parsed, code generated
+            before, floors, runs = load(), [], []
+            for _ in range(args.repeat):  # alternating, so that a change of load touches both alike
+                floors.append(decode_floor(path, camera, frames))
+                runs.append(ingest_time(path, Path(tmp)))
+            floor, floor_wall = min(f[0] for f in floors), min(f[1] for f in floors)
+            cpu, wall, secs = min(r[0] for r in runs), min(r[1] for r in runs), runs[0][2]
+            tot += (secs, floor, cpu, floor_wall, wall)
+            print(f"{path.name:<26} {secs:5.1f} {len(frames):7d} {floor:7.3f} {cpu:8.3f} {secs / cpu:11.1f} "
+                  f"{cpu / floor:12.2f} {floor_wall:11.3f} {wall:6.3f} {secs / wall:5.1f}  {before}-{load()}")
+        secs, floor, cpu, floor_wall, wall = tot
+        print(f"{'all':<26} {secs:5.1f} {'':>7} {floor:7.3f} {cpu:8.3f} {secs / cpu:11.1f} {cpu / floor:12.2f} "
+              f"{floor_wall:11.3f} {wall:6.3f} {secs / wall:5.1f}")
         if args.skip_memory:
             return
         peaks = {}

@@ -41,17 +41,18 @@ def extract_patches(rec: Recording, topic: str, msgtype: str, log_order: np.ndar
     n, v = plan.frames.shape
     sorted_of_log = np.empty_like(log_order)
     sorted_of_log[log_order] = np.arange(len(log_order))
+    frame_of = sorted_of_log.tolist()  # Python ints: indexed once per message
     users: dict[int, list[tuple[int, int]]] = {}
-    for i in range(n):
-        for j in range(v):
-            if plan.frames[i, j] >= 0:
-                users.setdefault(int(plan.frames[i, j]), []).append((i, j))
+    for i, row in enumerate(plan.frames.tolist()):
+        for j, frame in enumerate(row):
+            if frame >= 0:
+                users.setdefault(frame, []).append((i, j))
     remaining = (plan.frames >= 0).sum(1)
     last_frame = plan.frames.max(1)
     buf: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     next_emit, bad = 0, 0
     for log_idx, m in enumerate(rec.messages([topic])):
-        f = int(sorted_of_log[log_idx])
+        f = frame_of[log_idx]
         if f not in users:
             continue
         img = decode_image(m.msg, msgtype)
@@ -60,7 +61,9 @@ def extract_patches(rec: Recording, topic: str, msgtype: str, log_order: np.ndar
         elif calib.undistort is not None:
             img = cv2.remap(img, *calib.undistort, cv2.INTER_LINEAR)
         for i, j in users.pop(f):
-            patches, valid = buf.setdefault(i, (np.zeros((v, patch_px, patch_px, 3), np.uint8), np.zeros(v, bool)))
+            if i not in buf:
+                buf[i] = (np.zeros((v, patch_px, patch_px, 3), np.uint8), np.zeros(v, bool))
+            patches, valid = buf[i]
             if img is not None:
                 patch = cv2.warpPerspective(img, plan.homographies[i, j], (patch_px, patch_px),
                                             flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP)

@@ -13,7 +13,7 @@ from ..ros.reader import Recording, stamp_ns
 from ..ros.reader import field as msg_field
 from .robot import PRESETS, SPOT, RobotDescription, short_joint
 from .topics import Roles
-from .wire import imu_fields
+from .wire import ImuReader
 
 
 @dataclass
@@ -121,10 +121,15 @@ def _joint_index(names, robot: RobotDescription) -> np.ndarray:
         return np.zeros(0, int)
 
 
-def _joint_values(msg: Any, robot: RobotDescription) -> np.ndarray | None:
+def _joint_values(msg: Any, robot: RobotDescription, known: dict[tuple[str, ...], np.ndarray]) -> np.ndarray | None:
     """The robot's joint fields of a JointState in its joint order (velocities NaN where the driver publishes
-    none: differentiated from positions later), or None for a message without every joint."""
-    idx = _joint_index(msg.name, robot)
+    none: differentiated from positions later), or None for a message without every joint. `known`: the joint
+    order of each list of names met so far (a driver sends the same list in every message)."""
+    names = tuple(msg.name)
+    if (idx := known.get(names)) is None:
+        if len(known) >= 64:  # a log whose every message names other joints: keep a few
+            known.clear()
+        idx = known[names] = _joint_index(names, robot)
     pos = np.asarray(msg.position, float)
     if idx.size == 0 or len(pos) < len(msg.name):
         return None
@@ -162,13 +167,14 @@ def _feet_values(msg: Any, robot: RobotDescription) -> tuple[float, ...]:
     if not robot.spot_feet:
         v = np.ravel(np.asarray(_field(msg, robot.feet_field), float))
         return (*v, float(np.mean(v > robot.contact_threshold)))
-    states = list(msg.states)
-    contact = np.array([int(s.contact) == 1 for s in states])
+    states = list(msg.states)  # as many as the robot has feet (has_foot_terrain), so at least one
+    contact = [int(s.contact) == 1 for s in states]
     pen = [float(getattr(s.terrain, robot.feet_field)) for s in states]
     slip = [np.hypot(s.terrain.foot_slip_velocity_rt_frame.x, s.terrain.foot_slip_velocity_rt_frame.y)
             for s in states]
-    slip_c = float(np.dot(slip, contact) / max(contact.sum(), 1))
-    return (*pen, contact.mean(), slip_c)
+    n = sum(contact)  # counted in Python: the same values as numpy's sum and mean of the flags, at a tenth the cost
+    slip_c = float(np.dot(slip, np.array(contact)) / max(n, 1))
+    return (*pen, n / len(states), slip_c)
 
 
 def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -> Streams:
@@ -182,22 +188,16 @@ def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -
     bad_joints, seen_joints = 0, list[str]()
     topics = [t for t in (roles.imu, roles.joints, roles.feet, roles.odometry, roles.camera, roles.camera_info,
                           roles.tf_static, roles.tf) if t]
-    imu_wire: bool | None = None  # whether the IMU's bytes are read directly (None: not yet known)
+    joint_orders: dict[tuple[str, ...], np.ndarray] = {}
+    imu_fields = ImuReader()  # the IMU's fields from its bytes where they read so
     for m in rec.messages(topics, raw=[roles.imu] if roles.imu else []):
         msg = m.msg
         if m.topic == roles.imu:
-            imu_v = imu_fields(msg.data, msg.wire) if imu_wire is not False else None
-            if imu_v is None or imu_wire is None:
-                if (full := msg.decode()) is None:
-                    continue  # does not decode: the reader has a warning for it
-                w, a = full.angular_velocity, full.linear_acceleration
-                decoded = (stamp_ns(full.header), w.x, w.y, a.z)
-                if imu_v is not None:  # the first message read both ways: is the log's Imu the standard one?
-                    imu_wire = imu_v == decoded
-                imu_v = decoded
+            if (imu_v := imu_fields(msg)) is None:
+                continue  # does not decode: the reader has a warning for it
             imu.add_stamped(imu_v[0], m.log_time_ns, imu_v[1:])
         elif m.topic == roles.joints:
-            values = _joint_values(msg, robot)
+            values = _joint_values(msg, robot, joint_orders)
             if values is None:
                 bad_joints += 1
                 seen_joints = seen_joints or [short_joint(n) for n in msg.name]

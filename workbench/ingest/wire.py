@@ -6,11 +6,16 @@ Only a message of exactly the standard layout is read here, and only where every
 give the very same values: little-endian CDR or ROS1, a frame id that is valid UTF-8 (and, in CDR, ends in its
 NUL), no byte after the last covariance, and (ROS1) a stamp that is the same read signed or unsigned. Anything
 else returns None, and the caller decodes the message as before. That the log's definition of the type is the
-standard one is checked by the caller on the first message (`streams.py`): both ways must agree."""
+standard one is checked on the first message (`ImuReader`): both ways must agree, else every message of the log
+is decoded."""
 
 from __future__ import annotations
 
 import struct
+from typing import Any
+
+from ..ros.reader import stamp_ns
+from ..ros.recording import Raw
 
 _CDR_STAMP = struct.Struct("<iII")  # sec, nanosec, frame_id length (with its NUL)
 _ROS1_STAMP = struct.Struct("<IIII")  # seq, secs, nsecs, frame_id length
@@ -51,3 +56,31 @@ def imu_fields(data: bytes | memoryview, wire: str) -> tuple[int, float, float, 
     except (struct.error, UnicodeDecodeError, IndexError):
         return None
     return sec * 1_000_000_000 + nsec, wx, wy, az
+
+
+class ImuReader:
+    """The IMU fields of each message of one recording's IMU topic (given undecoded: `Raw`), from its bytes where
+    `imu_fields` reads them and the first message read both ways agreed, else decoded; None for a message that
+    does not decode (its reader has a warning for it)."""
+
+    def __init__(self) -> None:
+        self.direct: bool | None = None  # whether the bytes are read directly (None: not known yet)
+
+    def __call__(self, msg: Any) -> tuple[int, float, float, float] | None:
+        if not isinstance(msg, Raw):  # a reader that decoded it anyway
+            return _decoded(msg)
+        fields = imu_fields(msg.data, msg.wire) if self.direct is not False else None
+        if fields is not None and self.direct:
+            return fields
+        if (full := msg.decode()) is None:
+            return None
+        decoded = _decoded(full)
+        if fields is not None:  # the first message read both ways: is the log's Imu the standard one?
+            self.direct = fields == decoded
+        return decoded
+
+
+def _decoded(full: Any) -> tuple[int, float, float, float]:
+    w, a = full.angular_velocity, full.linear_acceleration
+    return stamp_ns(full.header), w.x, w.y, a.z
+

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
+from functools import lru_cache
 
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Connection, MessageDefinitionFormat
@@ -71,13 +72,20 @@ class Reader(AnyReader):
 def _parse(conn: Connection) -> Typesdict:
     """The types one connection's definition holds, as AnyReader parses them."""
     if conn.msgdef.format == MessageDefinitionFormat.MSG:
-        return get_types_from_msg(conn.msgdef.data, conn.msgtype)
+        return _msg_types(conn.msgdef.data, conn.msgtype)
     sep, types = "=" * 80 + "\n", {}
     if not conn.msgdef.data.startswith(f"{sep}IDL: "):
         return get_types_from_idl(conn.msgdef.data)
     for block in conn.msgdef.data.split(sep)[1:]:
         types.update(get_types_from_idl(block.split("\n", 1)[1]))
     return types
+
+
+@lru_cache(maxsize=256)
+def _msg_types(text: str, msgtype: str) -> Typesdict:
+    """A .msg definition's types, parsed once per process (rosbags' parser took half of opening a bag); callers
+    only read the result."""
+    return get_types_from_msg(text, msgtype)
 
 
 def _digest(hashed: Callable[[str], object], name: str) -> str | None:

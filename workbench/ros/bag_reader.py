@@ -22,7 +22,7 @@ from .bag_scan import ScanSource, bag_typestore, lost_warnings, recovery_warning
 from .mcap_index import indexed_stats
 from .recording import READ_ERRORS, Message, Raw, Recording, TopicStats, add_stats, one_line, ros2_name
 from .timespan import clip_outliers
-from .typestore import typestore
+from .typestore import shared, typestore
 from .writer import sidecar_path
 
 BAG_MAGIC = b"#ROSBAG V2.0"
@@ -117,6 +117,7 @@ def open_rosbags(path: Path, fmt: str, storage: str | None, extras: Extras, info
         # so types missing from a partly described bag (spot_msgs, say) are added here
         if {ros2_name(c.msgtype) for c in reader.connections} - (known := set(reader.typestore.fielddefs)):
             reader.typestore.register({k: v for k, v in default.fielddefs.items() if k not in known})
+        reader.typestore = shared(reader.typestore)  # deserializers generated once per process
         stats: dict[str, TopicStats] = {}
         for conn in [*reader.connections, *(c for c, _ in reader.skipped)]:
             add_stats(stats, conn.topic, TopicStats(conn.msgtype, conn.msgcount, None, None))

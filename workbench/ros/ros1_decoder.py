@@ -9,6 +9,7 @@ written anywhere, so nothing is left in TMPDIR or on sys.path."""
 from __future__ import annotations
 
 import types
+from functools import lru_cache
 from io import StringIO
 from typing import Any
 
@@ -18,9 +19,12 @@ from mcap_ros1.decoder import dynamic as genpy_dynamic
 _genmsg = genpy_dynamic.genmsg
 
 
+@lru_cache(maxsize=256)
 def generate_types(core_type: str, msg_cat: str) -> dict[str, type]:
     """Message classes for `core_type` and its dependencies from a ros1msg schema (the concatenated .msg text),
-    as genpy's generate_dynamic makes them, by the same steps less the temporary file."""
+    as genpy's generate_dynamic makes them, by the same steps less the temporary file. Made once per process
+    for each schema met (generating them cost an MCAP of the ROS1 profile more than decoding its messages);
+    the classes hold no state of a recording."""
     # the steps and private helpers are genpy's own (mcap_ros1's vendored copy or a ROS1 installation's)
     msg_cat = msg_cat.replace("roslib/Header", "std_msgs/Header")  # REP 100, as genpy does
     core_msg, *deps = msg_cat.split("\n" + "=" * 80 + "\n")

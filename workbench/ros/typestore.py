@@ -45,3 +45,16 @@ def typestore(ros_version: int, spot_msgs: str = "spot_ros") -> Typestore:
             types.update(get_types_from_msg(_TF_MESSAGE, name))
     store.register(types)
     return store
+
+
+_SHARED: dict[str, Typestore] = {}  # definitions -> the first typestore of them made in this process (a few)
+
+
+def shared(store: Typestore) -> Typestore:
+    """A typestore of the same definitions as `store`, the one made first in this process: rosbags generates each
+    type's deserializer on first use, per typestore, which cost a bag more than reading all its messages once
+    did; a worker ingesting many recordings of one robot now generates them once, as MCAP's schemas are."""
+    found = _SHARED.setdefault(repr(sorted(store.fielddefs.items())), store)
+    while len(_SHARED) > 64:  # a process reading very many kinds of log keeps the latest
+        del _SHARED[next(iter(_SHARED))]
+    return found
