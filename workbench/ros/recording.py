@@ -101,6 +101,8 @@ class TopicInfo:
 
 @dataclass(frozen=True)
 class Message:
+    """One message of a recording: its topic, type (ROS2 spelling), log time and decoded content."""
+
     topic: str
     msgtype: str
     log_time_ns: int
