@@ -9,6 +9,7 @@ written anywhere, so nothing is left in TMPDIR or on sys.path."""
 from __future__ import annotations
 
 import types
+from functools import lru_cache
 from io import StringIO
 from typing import Any
 
@@ -32,9 +33,12 @@ def parse_specs(core_type: str, msg_cat: str) -> dict[str, Any]:
     return specs
 
 
+@lru_cache(maxsize=256)
 def generate_types(core_type: str, msg_cat: str) -> dict[str, type]:
     """Message classes for `core_type` and its dependencies from a ros1msg schema (the concatenated .msg text),
-    as genpy's generate_dynamic makes them, by the same steps less the temporary file."""
+    as genpy's generate_dynamic makes them, by the same steps less the temporary file. Made once per process
+    for each schema met (generating them cost an MCAP of the ROS1 profile more than decoding its messages);
+    the classes hold no state of a recording."""
     specs = parse_specs(core_type, msg_cat)
     context = _genmsg.MsgContext.create_default()
     for name, spec in specs.items():
