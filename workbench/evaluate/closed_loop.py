@@ -3,6 +3,8 @@ fuse it into the world cost grid, plan, execute a short step, repeat until the g
 
 from __future__ import annotations
 
+import time
+from collections import defaultdict
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
@@ -87,6 +89,23 @@ class StepRecorder(Protocol):
     def step(self, s: Step) -> None: ...
 
 
+class Laps:
+    """Where a closed-loop step's wall time goes (bench/closed_loop.py): `mark(part)` charges the time since the
+    previous mark (or `start`) to `part`, one entry per step and part."""
+
+    def __init__(self) -> None:
+        self.times: defaultdict[str, list[float]] = defaultdict(list)
+        self._t = time.perf_counter()
+
+    def start(self) -> None:
+        self._t = time.perf_counter()
+
+    def mark(self, part: str) -> None:
+        t = time.perf_counter()
+        self.times[part].append(t - self._t)
+        self._t = t
+
+
 def blocked_cells(grid: CostGrid, obstacles: np.ndarray, radius: float) -> np.ndarray:
     """Grid cells whose centre is within an obstacle's radius plus the robot's: the cost-to-go's walls."""
     gx, gy = np.meshgrid(grid.origin[0] + grid.res * np.arange(grid.cost.shape[1]),
@@ -98,14 +117,22 @@ def blocked_cells(grid: CostGrid, obstacles: np.ndarray, radius: float) -> np.nd
 
 
 def perceive(renderer: Renderer, proj: BevProjector, costs: CostBackend, cmap_cfg: CostMapConfig, frac: np.ndarray,
-             k: int, pose: tuple[float, float, float], v: float) -> tuple[np.ndarray, np.ndarray, CostMap]:
+             k: int, pose: tuple[float, float, float], v: float,
+             laps: Laps | None = None) -> tuple[np.ndarray, np.ndarray, CostMap]:
     """Frame k at `pose` (BGR, decoded), its bird's-eye view (RGB; black below the rows that the cost map and the
-    seen pixels use) and cost map."""
+    seen pixels use) and cost map; `laps` is told each part's time."""
+    laps = laps or Laps()
+    image = renderer.render(k, *pose, v)
+    laps.mark("render")
     # Through JPEG as the recordings are: the model was trained on decoded frames.
-    jpeg = renderer.encode(renderer.render(k, *pose, v))
+    jpeg = renderer.encode(image)
     frame = np.asarray(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
+    laps.mark("jpeg")
     bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), rows=rows_used(proj, cmap_cfg, frac))
-    return frame, bev, costs(bev, proj, cmap_cfg, frac)
+    laps.mark("bev_warp")
+    cmap = costs(bev, proj, cmap_cfg, frac)
+    laps.mark("cost_map")
+    return frame, bev, cmap
 
 
 def turn_toward(goal: tuple[float, float] | np.ndarray, pose: tuple[float, float, float], w_max: float) -> float:
@@ -116,11 +143,13 @@ def turn_toward(goal: tuple[float, float] | np.ndarray, pose: tuple[float, float
 
 def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: LoopConfig | None = None,
               recorder: StepRecorder | None = None, label: tuple[str, str, int] = ("", "", 0),
-              costs: CostBackend | None = None) -> Trial:
+              costs: CostBackend | None = None, laps: Laps | None = None) -> Trial:
     """Drive from the course's start (jittered by `seed`) to its goal; `model` None is the geometric planner
     (J_P = 0). `recorder` is told every step, under `label` (method, environment, trial). `costs` computes each
-    frame's cost map (default: `model` in torch; an exported artifact's in onnxruntime)."""
+    frame's cost map (default: `model` in torch; an exported artifact's in onnxruntime). `laps` is told where each
+    step's time went."""
     cfg = cfg or LoopConfig()
+    laps = laps or Laps()
     world, start, goal, rig = course.world, course.start, course.goal, course.rig
     rng = np.random.default_rng(seed)
     x = start[0] + rng.normal(0, cfg.start_jitter_m)
@@ -157,14 +186,18 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
     reached = False
     k = 0
     for k in range(n_max):
+        laps.start()
         frame = bev = cmap = None
         if model is not None:
             assert renderer is not None and proj is not None and frac is not None and costs is not None  # made above
-            frame, bev, cmap = perceive(renderer, proj, costs, cfg.costmap, frac, k, (x, y, yaw), v)
+            frame, bev, cmap = perceive(renderer, proj, costs, cfg.costmap, frac, k, (x, y, yaw), v, laps)
             grid.update(cmap, x, y, yaw)
+            laps.mark("fusion")
             ctg.solve(np.asarray(per_metre(grid.cost, cfg.planner)), blocked, goal)
+            laps.mark("cost_to_go")
         cost_at = None if model is None else (lambda xy: grid.lookup(xy, unknown))
         p = plan((x, y, yaw), (v, w), cfg.control_dt, ctg.lookup, cost_at, cfg.planner, obstacles, inside)
+        laps.mark("dwa")
         if recorder is not None:
             shown = None if bev is None or proj is None else proj.masked(bev)
             recorder.step(Step(label[0], label[1], label[2], k, k * cfg.control_dt, frame, shown, cmap, p,
@@ -176,7 +209,8 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
         x, y, yaw = (float(s) for s in step)
         path.append((x, y))
         commands.append((v, w))
-        if np.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_tolerance_m:
-            reached = True
+        reached = bool(np.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_tolerance_m)
+        laps.mark("bookkeeping")
+        if reached:
             break
     return Trial(np.asarray(path), reached, (k + 1) * cfg.control_dt, start_pose, np.asarray(commands, float))
