@@ -1,3 +1,4 @@
+import cv2
 import numpy as np
 
 from workbench.geometry import planar_pose, project_points
@@ -48,3 +49,23 @@ def test_bev_shows_the_world_texture(env1_frame):
     truth = w.texture[tr, tc].astype(float).mean(1)
     seen = fr.bev[rows, cols].astype(float).mean(1)
     assert np.corrcoef(truth, seen)[0, 1] > 0.8
+
+
+def test_warping_the_first_rows_and_columns_gives_the_whole_warps_pixels_there(env1_frame):
+    """`project(rows=, cols=)` is what the closed loop asks for (the rows and columns its cost map's tiles lie in):
+    the same bits as the whole BEV's warp there, black elsewhere, for a rendered frame and for noise."""
+    from workbench.evaluate.closed_loop import cols_used
+    from workbench.plan.costmap import CostMapConfig, rows_used, tile_valid_fraction
+
+    proj, cfg = env1_frame.proj, CostMapConfig()
+    frac = tile_valid_fraction(proj.valid, cfg)
+    rows, cols = rows_used(proj, cfg, frac), cols_used(proj, cfg, frac)
+    assert cols % 64 == 0 and cols < proj.cfg.width_px  # the seen box ends short of the right edge
+    rng = np.random.default_rng(3)
+    frames = [rng.integers(0, 256, (proj.camera.height, proj.camera.width, 3), np.uint8),
+              cv2.resize(env1_frame.bev[:600], (proj.camera.width, proj.camera.height))]
+    for frame in frames:
+        whole, part = proj.project(frame), proj.project(frame, rows=rows, cols=cols)
+        assert part.shape == whole.shape
+        assert np.array_equal(part[:rows, :cols], whole[:rows, :cols])
+        assert not part[rows:].any() and not part[:, cols:].any()

@@ -57,3 +57,29 @@ def test_solves_equal_scipys_undirected_graph_bit_for_bit_as_costs_and_walls_cha
         want = dijkstra(graph, directed=False, indices=35 * 40 + 35).reshape(ctg.shape)
         assert np.array_equal(field, np.where(np.isfinite(want), want, UNREACHABLE))
         assert (field[blocked] == UNREACHABLE).all() and field[35, 35] == 0
+
+
+def test_a_solve_near_the_robot_gives_the_whole_solves_values_there_bit_for_bit():
+    """`near`: the search stops past the cells a planning step reads (the last solve's limit plus slack, the whole
+    grid where that falls short); every lookup within the radius must be the whole solve's, as the robot walks
+    toward the goal, the ground it sees changes cost, walls move, and it turns back (the limit falls short)."""
+    whole, gx, gy = _grid(n=80)
+    near, _, _ = _grid(n=80)
+    rng = np.random.default_rng(7)
+    goal, cost = (14.0, 14.0), np.full(whole.shape, 11.0)
+    walk = [(1.0 + 0.4 * k, 1.5 + 0.3 * k) for k in range(20)] + [(2.0, 1.0), (9.0, 8.0)]
+    short = 0
+    for k, (x, y) in enumerate(walk):
+        seen = np.hypot(gx - x - 2.0, gy - y - 2.0) < 2.0  # ground ahead, seen anew
+        cost[seen] = rng.uniform(1.0, 11.0, seen.sum())
+        blocked = np.hypot(gx - 8.0 - 0.2 * (k // 5), gy - 6.0) < 0.8
+        a = whole.solve(cost, blocked, goal)
+        b = near.solve(cost, blocked, goal, near=(x, y, 3.0))
+        ang, r = rng.uniform(0, 2 * np.pi, 500), 3.0 * np.sqrt(rng.uniform(0, 1, 500))
+        pts = np.stack([x + r * np.cos(ang), y + r * np.sin(ang)], 1)
+        assert np.array_equal(whole.lookup(pts), near.lookup(pts))
+        disc = np.hypot(gx - x, gy - y) <= 3.0
+        assert np.array_equal(a[disc], b[disc])
+        short += int((b == UNREACHABLE).sum() > (a == UNREACHABLE).sum())  # stopped short of the far side
+    assert 2 <= near.full_solves < len(walk) // 2  # the first solve and the turn back searched everything
+    assert short > len(walk) // 2

@@ -14,9 +14,9 @@ import numpy as np
 from ..geometry import planar_pose
 from ..models.model import PaternModel
 from ..plan.bev import BevConfig, BevProjector
-from ..plan.costmap import CostBackend, CostMap, CostMapConfig, TorchCosts, rows_used, tile_valid_fraction
+from ..plan.costmap import CostBackend, CostMap, CostMapConfig, TorchCosts, rows_used, seen_box, tile_valid_fraction
 from ..plan.costtogo import CostToGo
-from ..plan.dwa import Plan, PlannerConfig, per_metre, plan, rollout
+from ..plan.dwa import Plan, PlannerConfig, per_metre, plan, reach_m, rollout
 from ..plan.grid import CostGrid
 from ..sim.camera import CameraRig, Lighting, Renderer
 from ..sim.world import World
@@ -116,11 +116,21 @@ def blocked_cells(grid: CostGrid, obstacles: np.ndarray, radius: float) -> np.nd
     return blocked
 
 
+def cols_used(proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> int:
+    """BEV columns (from the left edge) that the cost map's tiles lie in, rounded up to 64: `project(cols=)` may
+    leave the rest out. (OpenCV warps a row's last columns past a multiple of its vector width one by one, in
+    other arithmetic: the rounding keeps every tile's pixels in the vector part, as in the whole BEV's warp.)"""
+    _, box = seen_box(frac, cfg)
+    cols = (box.stop - 1) * cfg.stride_px + cfg.tile_px if box.stop > box.start else 1
+    return min(proj.cfg.width_px, -(-cols // 64) * 64)
+
+
 def perceive(renderer: Renderer, proj: BevProjector, costs: CostBackend, cmap_cfg: CostMapConfig, frac: np.ndarray,
-             k: int, pose: tuple[float, float, float], v: float,
-             laps: Laps | None = None) -> tuple[np.ndarray, np.ndarray, CostMap]:
+             k: int, pose: tuple[float, float, float], v: float, laps: Laps | None = None,
+             shown: bool = False) -> tuple[np.ndarray, np.ndarray, CostMap]:
     """Frame k at `pose` (BGR, decoded), its bird's-eye view (RGB; black below the rows that the cost map and the
-    seen pixels use) and cost map; `laps` is told each part's time."""
+    seen pixels use, and right of the cost map's columns unless it is `shown`: a viewer shows every seen pixel)
+    and cost map; `laps` is told each part's time."""
     laps = laps or Laps()
     image = renderer.render(k, *pose, v)
     laps.mark("render")
@@ -128,7 +138,8 @@ def perceive(renderer: Renderer, proj: BevProjector, costs: CostBackend, cmap_cf
     jpeg = renderer.encode(image)
     frame = np.asarray(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
     laps.mark("jpeg")
-    bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), rows=rows_used(proj, cmap_cfg, frac))
+    bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), rows=rows_used(proj, cmap_cfg, frac),
+                       cols=None if shown else cols_used(proj, cmap_cfg, frac))
     laps.mark("bev_warp")
     cmap = costs(bev, proj, cmap_cfg, frac)
     laps.mark("cost_map")
@@ -190,10 +201,12 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
         frame = bev = cmap = None
         if model is not None:
             assert renderer is not None and proj is not None and frac is not None and costs is not None  # made above
-            frame, bev, cmap = perceive(renderer, proj, costs, cfg.costmap, frac, k, (x, y, yaw), v, laps)
+            frame, bev, cmap = perceive(renderer, proj, costs, cfg.costmap, frac, k, (x, y, yaw), v, laps,
+                                        shown=recorder is not None)
             grid.update(cmap, x, y, yaw)
             laps.mark("fusion")
-            ctg.solve(np.asarray(per_metre(grid.cost, cfg.planner)), blocked, goal)
+            ctg.solve(np.asarray(per_metre(grid.cost, cfg.planner)), blocked, goal,
+                      near=(x, y, reach_m(cfg.planner)))
             laps.mark("cost_to_go")
         cost_at = None if model is None else (lambda xy: grid.lookup(xy, unknown))
         p = plan((x, y, yaw), (v, w), cfg.control_dt, ctg.lookup, cost_at, cfg.planner, obstacles, inside)

@@ -19,7 +19,7 @@ from ..models.preferences import Preferences, read_preferences
 from ..plan.bev import BevProjector
 from ..plan.costmap import CostBackend, TorchCosts, tile_valid_fraction
 from ..plan.costtogo import CostToGo
-from ..plan.dwa import per_metre, plan, rollout
+from ..plan.dwa import per_metre, plan, reach_m, rollout
 from ..plan.grid import CostGrid
 from ..sim.camera import CameraRig, Renderer, lighting
 from ..sim.robot import RobotConfig
@@ -197,10 +197,12 @@ def drive(trail: Trail, model: PaternModel | None, *, seed: int, cfg: DriveConfi
             assert renderer is not None and proj is not None and frac is not None and costs is not None
             frame, _, cmap = perceive(renderer, proj, costs, lc.costmap, frac, k % 4096, (x, y, yaw), v)
             grid.update(cmap, x, y, yaw)
-            ctg.solve(np.asarray(per_metre(grid.cost, pc)), blocked, (float(goal[0]), float(goal[1])))
+            ctg.solve(np.asarray(per_metre(grid.cost, pc)), blocked, (float(goal[0]), float(goal[1])),
+                      near=(x, y, reach_m(pc)))
             cost_at = partial(grid.lookup, unknown=unknown)
         else:
-            ctg.solve(np.full(grid.cost.shape, per_metre(0.0, pc)), blocked, (float(goal[0]), float(goal[1])))
+            ctg.solve(np.full(grid.cost.shape, per_metre(0.0, pc)), blocked, (float(goal[0]), float(goal[1])),
+                      near=(x, y, reach_m(pc)))
             cost_at = None
         lo = (grid.origin[0] + pc.robot_radius, grid.origin[1] + pc.robot_radius)
         hi = (grid.origin[0] + cfg.plan_m - pc.robot_radius, grid.origin[1] + cfg.plan_m - pc.robot_radius)

@@ -74,23 +74,27 @@ class BevProjector:
         """BEV (col, row) of ground points given in the robot's frame: the inverse of `ground`."""
         return bev_pixel(self.cfg, forward, left)
 
-    def project(self, image: np.ndarray, rows: int | None = None) -> np.ndarray:
+    def project(self, image: np.ndarray, rows: int | None = None, cols: int | None = None) -> np.ndarray:
         """The BEV of one frame (same channel order as `image`). Ground beside the field of view repeats the
         image's edge rather than going black: a partly seen tile then keeps its colours, which black would
-        push far from anything the model was trained on; beyond `max_range_m` the BEV is black. `rows` warps
-        only the first rows (the far part; the same pixels) and leaves the rest black: the ground nearest the
-        robot is out of view, and its mirrored fill is the slowest part of the warp."""
+        push far from anything the model was trained on; beyond `max_range_m` the BEV is black. `rows` and
+        `cols` warp only the first rows and columns (the same pixels there) and leave the rest black: the ground
+        nearest the robot is out of view, and the mirrored fill is the slowest part of the warp."""
         if self.undistort is not None:
             image = cv2.remap(image, *self.undistort, cv2.INTER_LINEAR)
         h, w = self.cfg.height_px, self.cfg.width_px
         rows = h if rows is None else min(max(rows, 1), h)
-        part = cv2.warpPerspective(image, self.bev_to_image, (w, rows),
+        cols = w if cols is None else min(max(cols, 1), w)
+        if (rows, cols) == (h, w):
+            bev = cv2.warpPerspective(image, self.bev_to_image, (w, h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                      borderMode=cv2.BORDER_REFLECT_101)
+            return cv2.bitwise_and(bev, bev, mask=self._mask)
+        # The first rows and columns of the same warp (the homography and the output pixels' coordinates unchanged),
+        # masked into a black BEV: bitwise_and leaves dst as it was where the mask is 0.
+        part = cv2.warpPerspective(image, self.bev_to_image, (cols, rows),
                                    flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REFLECT_101)
-        part = cv2.bitwise_and(part, part, mask=self._mask[:rows])
-        if rows == h:
-            return part
-        bev = np.zeros((h, w, *part.shape[2:]), part.dtype)
-        bev[:rows] = part
+        bev = np.zeros((h, w, *image.shape[2:]), image.dtype)
+        cv2.bitwise_and(part, part, dst=bev[:rows, :cols], mask=self._mask[:rows, :cols])
         return bev
 
     def masked(self, bev: np.ndarray) -> np.ndarray:

@@ -86,6 +86,12 @@ def clear_of(arcs: np.ndarray, obstacles: np.ndarray, radius: float) -> np.ndarr
     return (d > obstacles[:, 2] + radius).all(axis=(1, 2))
 
 
+def reach_m(cfg: PlannerConfig) -> float:
+    """How far from the pose any candidate arc ends (its chord is at most v_max x horizon): where a planning step
+    looks the cost-to-go up (`CostToGo.solve(near=)`)."""
+    return cfg.v_max * cfg.horizon_s
+
+
 def per_metre(cost: np.ndarray | float, cfg: PlannerConfig) -> np.ndarray | float:
     """What a metre over ground of cost exp(-u) adds to J: the cost-to-go field is built from the same."""
     return cfg.length_weight + cfg.pref_weight * cost
