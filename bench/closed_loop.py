@@ -5,9 +5,11 @@ the bookkeeping around them), for a learned method (a PATERN model) and for Geom
 Run: python bench/closed_loop.py [--model out/demo/patern-] [--env 2-D] [--trials 2] [--threads 2] [--baseline]
      (target: a learned step <= 50 ms median on 2 cores)
 
-Each part's median ms per step and its share of the method's total time; the step's median (every part of one
-step summed). Trials are the evaluation's own (`run_trial`, seeds `hash_seed(0, k)`), so the figures are a Tables
-run's. The machine's load is printed beside them (`os.getloadavg`): on a shared machine they are not idle figures.
+Each part's median ms per step (wall time, and the process's CPU time: on a loaded machine the wall time
+waits for the cores, the CPU time much less) and its share of the method's wall time; the step's median (every
+part of one step summed). Trials are the evaluation's own (`run_trial`, seeds `hash_seed(0, k)`), so the figures
+are a Tables run's. The machine's load is printed beside them (`os.getloadavg`): on a shared machine they are not
+idle figures.
 
 `--baseline` also drives every trial the way the step was computed before issue 31's speed-ups (the whole
 cost-to-go searched, every BEV column warped: kept here, behind the flag), each trial right after the new one in
@@ -66,27 +68,30 @@ class DigestCosts(TorchCosts):
         return cm
 
 
-def step_ms(laps: Laps) -> np.ndarray:
+def step_ms(times: dict[str, list[float]]) -> np.ndarray:
     """Each step's time (its parts summed), ms."""
-    return 1e3 * np.sum([laps.times[p] for p in PARTS if laps.times.get(p)], axis=0)
+    return 1e3 * np.sum([times[p] for p in PARTS if times.get(p)], axis=0)
 
 
 def report(name: str, laps: Laps, steps: int, wall: float, before: Laps | None = None) -> None:
-    """The table of one method: median ms per step and share of the total, per part (and the code before's)."""
+    """The table of one method: median wall and CPU ms per step and the share of the wall time, per part (and the
+    code before's, beside)."""
     parts = [p for p in PARTS if laps.times.get(p)]
     total = sum(sum(laps.times[p]) for p in parts)
-    per_step = step_ms(laps)
-    print(f"{name}: {steps} steps in {wall:.1f} s; step median {np.median(per_step):.1f} ms "
-          f"(mean {np.mean(per_step):.1f}, p90 {np.percentile(per_step, 90):.1f})")
-    print(f"  {'part':<12} {'median ms':>10} {'share':>7}" + (f" {'before ms':>10}" if before else ""))
+    per_step, cpu_step = step_ms(laps.times), step_ms(laps.cpu)
+    print(f"{name}: {steps} steps in {wall:.1f} s; step median {np.median(per_step):.1f} ms wall "
+          f"(mean {np.mean(per_step):.1f}, p90 {np.percentile(per_step, 90):.1f}), {np.median(cpu_step):.1f} ms CPU")
+    head = f"  {'part':<12} {'wall ms':>8} {'share':>7} {'CPU ms':>8}"
+    print(head + (f" {'before: wall':>12} {'CPU':>7}" if before else ""))
     for p in parts:
-        t = np.asarray(laps.times[p])
-        old = f" {1e3 * np.median(before.times[p]):>10.2f}" if before else ""
-        print(f"  {p:<12} {1e3 * np.median(t):>10.2f} {100 * t.sum() / total:>6.1f}%{old}")
+        t, c = 1e3 * np.asarray(laps.times[p]), 1e3 * np.asarray(laps.cpu[p])
+        old = f" {1e3 * np.median(before.times[p]):>12.2f} {1e3 * np.median(before.cpu[p]):>7.2f}" if before else ""
+        print(f"  {p:<12} {np.median(t):>8.2f} {100 * t.sum() / total / 1e3:>6.1f}% {np.median(c):>8.2f}{old}")
     if before:
-        old = step_ms(before)
-        print(f"  before issue 31 (same trials, interleaved): step median {np.median(old):.1f} ms; "
-              f"now {np.median(old) / np.median(per_step):.2f}x as fast")
+        old_wall, old_cpu = step_ms(before.times), step_ms(before.cpu)
+        print(f"  before issue 31 (the same trials, each right after): step median {np.median(old_wall):.1f} ms wall, "
+              f"{np.median(old_cpu):.1f} ms CPU; now {np.median(old_wall) / np.median(per_step):.2f}x as fast in "
+              f"wall time, {np.median(old_cpu) / np.median(cpu_step):.2f}x in CPU time")
 
 
 def main() -> None:

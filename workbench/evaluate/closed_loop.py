@@ -90,20 +90,23 @@ class StepRecorder(Protocol):
 
 
 class Laps:
-    """Where a closed-loop step's wall time goes (bench/closed_loop.py): `mark(part)` charges the time since the
-    previous mark (or `start`) to `part`, one entry per step and part."""
+    """Where a closed-loop step's time goes (bench/closed_loop.py): `mark(part)` charges the wall time (`times`)
+    and the process's CPU time (`cpu`: all its threads; what other processes on a shared machine take is not in
+    it) since the previous mark (or `start`) to `part`, one entry per step and part."""
 
     def __init__(self) -> None:
         self.times: defaultdict[str, list[float]] = defaultdict(list)
-        self._t = time.perf_counter()
+        self.cpu: defaultdict[str, list[float]] = defaultdict(list)
+        self.start()
 
     def start(self) -> None:
-        self._t = time.perf_counter()
+        self._t, self._c = time.perf_counter(), time.process_time()
 
     def mark(self, part: str) -> None:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         self.times[part].append(t - self._t)
-        self._t = t
+        self.cpu[part].append(c - self._c)
+        self._t, self._c = t, c
 
 
 def blocked_cells(grid: CostGrid, obstacles: np.ndarray, radius: float) -> np.ndarray:
