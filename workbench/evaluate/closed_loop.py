@@ -3,6 +3,8 @@ fuse it into the world cost grid, plan, execute a short step, repeat until the g
 
 from __future__ import annotations
 
+import time
+from collections import defaultdict
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
@@ -12,9 +14,9 @@ import numpy as np
 from ..geometry import planar_pose
 from ..models.model import PaternModel
 from ..plan.bev import BevConfig, BevProjector
-from ..plan.costmap import CostBackend, CostMap, CostMapConfig, TorchCosts, rows_used, tile_valid_fraction
+from ..plan.costmap import CostBackend, CostMap, CostMapConfig, TorchCosts, rows_used, seen_box, tile_valid_fraction
 from ..plan.costtogo import CostToGo
-from ..plan.dwa import Plan, PlannerConfig, per_metre, plan, rollout
+from ..plan.dwa import Plan, PlannerConfig, per_metre, plan, reach_m, rollout
 from ..plan.grid import CostGrid
 from ..sim.camera import CameraRig, Lighting, Renderer
 from ..sim.world import World
@@ -87,6 +89,26 @@ class StepRecorder(Protocol):
     def step(self, s: Step) -> None: ...
 
 
+class Laps:
+    """Where a closed-loop step's time goes (bench/closed_loop.py): `mark(part)` charges the wall time (`times`)
+    and the process's CPU time (`cpu`: all its threads; what other processes on a shared machine take is not in
+    it) since the previous mark (or `start`) to `part`, one entry per step and part."""
+
+    def __init__(self) -> None:
+        self.times: defaultdict[str, list[float]] = defaultdict(list)
+        self.cpu: defaultdict[str, list[float]] = defaultdict(list)
+        self.start()
+
+    def start(self) -> None:
+        self._t, self._c = time.perf_counter(), time.process_time()
+
+    def mark(self, part: str) -> None:
+        t, c = time.perf_counter(), time.process_time()
+        self.times[part].append(t - self._t)
+        self.cpu[part].append(c - self._c)
+        self._t, self._c = t, c
+
+
 def blocked_cells(grid: CostGrid, obstacles: np.ndarray, radius: float) -> np.ndarray:
     """Grid cells whose centre is within an obstacle's radius plus the robot's: the cost-to-go's walls."""
     gx, gy = np.meshgrid(grid.origin[0] + grid.res * np.arange(grid.cost.shape[1]),
@@ -97,15 +119,34 @@ def blocked_cells(grid: CostGrid, obstacles: np.ndarray, radius: float) -> np.nd
     return blocked
 
 
+def cols_used(proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> int:
+    """BEV columns (from the left edge) that the cost map's tiles lie in, rounded up to 64: `project(cols=)` may
+    leave the rest out. (OpenCV warps a row's last columns past a multiple of its vector width one by one, in
+    other arithmetic: the rounding keeps every tile's pixels in the vector part, as in the whole BEV's warp.)"""
+    _, box = seen_box(frac, cfg)
+    cols = (box.stop - 1) * cfg.stride_px + cfg.tile_px if box.stop > box.start else 1
+    return min(proj.cfg.width_px, -(-cols // 64) * 64)
+
+
 def perceive(renderer: Renderer, proj: BevProjector, costs: CostBackend, cmap_cfg: CostMapConfig, frac: np.ndarray,
-             k: int, pose: tuple[float, float, float], v: float) -> tuple[np.ndarray, np.ndarray, CostMap]:
+             k: int, pose: tuple[float, float, float], v: float, laps: Laps | None = None,
+             shown: bool = False) -> tuple[np.ndarray, np.ndarray, CostMap]:
     """Frame k at `pose` (BGR, decoded), its bird's-eye view (RGB; black below the rows that the cost map and the
-    seen pixels use) and cost map."""
+    seen pixels use, and right of the cost map's columns unless it is `shown`: a viewer shows every seen pixel)
+    and cost map; `laps` is told each part's time."""
+    laps = laps or Laps()
+    image = renderer.render(k, *pose, v)
+    laps.mark("render")
     # Through JPEG as the recordings are: the model was trained on decoded frames.
-    jpeg = renderer.encode(renderer.render(k, *pose, v))
+    jpeg = renderer.encode(image)
     frame = np.asarray(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR))
-    bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), rows=rows_used(proj, cmap_cfg, frac))
-    return frame, bev, costs(bev, proj, cmap_cfg, frac)
+    laps.mark("jpeg")
+    bev = proj.project(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), rows=rows_used(proj, cmap_cfg, frac),
+                       cols=None if shown else cols_used(proj, cmap_cfg, frac))
+    laps.mark("bev_warp")
+    cmap = costs(bev, proj, cmap_cfg, frac)
+    laps.mark("cost_map")
+    return frame, bev, cmap
 
 
 def turn_toward(goal: tuple[float, float] | np.ndarray, pose: tuple[float, float, float], w_max: float) -> float:
@@ -116,11 +157,13 @@ def turn_toward(goal: tuple[float, float] | np.ndarray, pose: tuple[float, float
 
 def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: LoopConfig | None = None,
               recorder: StepRecorder | None = None, label: tuple[str, str, int] = ("", "", 0),
-              costs: CostBackend | None = None) -> Trial:
+              costs: CostBackend | None = None, laps: Laps | None = None) -> Trial:
     """Drive from the course's start (jittered by `seed`) to its goal; `model` None is the geometric planner
     (J_P = 0). `recorder` is told every step, under `label` (method, environment, trial). `costs` computes each
-    frame's cost map (default: `model` in torch; an exported artifact's in onnxruntime)."""
+    frame's cost map (default: `model` in torch; an exported artifact's in onnxruntime). `laps` is told where each
+    step's time went."""
     cfg = cfg or LoopConfig()
+    laps = laps or Laps()
     world, start, goal, rig = course.world, course.start, course.goal, course.rig
     rng = np.random.default_rng(seed)
     x = start[0] + rng.normal(0, cfg.start_jitter_m)
@@ -157,14 +200,20 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
     reached = False
     k = 0
     for k in range(n_max):
+        laps.start()
         frame = bev = cmap = None
         if model is not None:
             assert renderer is not None and proj is not None and frac is not None and costs is not None  # made above
-            frame, bev, cmap = perceive(renderer, proj, costs, cfg.costmap, frac, k, (x, y, yaw), v)
+            frame, bev, cmap = perceive(renderer, proj, costs, cfg.costmap, frac, k, (x, y, yaw), v, laps,
+                                        shown=recorder is not None)
             grid.update(cmap, x, y, yaw)
-            ctg.solve(np.asarray(per_metre(grid.cost, cfg.planner)), blocked, goal)
+            laps.mark("fusion")
+            ctg.solve(np.asarray(per_metre(grid.cost, cfg.planner)), blocked, goal,
+                      near=(x, y, reach_m(cfg.planner)))
+            laps.mark("cost_to_go")
         cost_at = None if model is None else (lambda xy: grid.lookup(xy, unknown))
         p = plan((x, y, yaw), (v, w), cfg.control_dt, ctg.lookup, cost_at, cfg.planner, obstacles, inside)
+        laps.mark("dwa")
         if recorder is not None:
             shown = None if bev is None or proj is None else proj.masked(bev)
             recorder.step(Step(label[0], label[1], label[2], k, k * cfg.control_dt, frame, shown, cmap, p,
@@ -176,7 +225,8 @@ def run_trial(course: Course, model: PaternModel | None, *, seed: int, cfg: Loop
         x, y, yaw = (float(s) for s in step)
         path.append((x, y))
         commands.append((v, w))
-        if np.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_tolerance_m:
-            reached = True
+        reached = bool(np.hypot(goal[0] - x, goal[1] - y) <= cfg.goal_tolerance_m)
+        laps.mark("bookkeeping")
+        if reached:
             break
     return Trial(np.asarray(path), reached, (k + 1) * cfg.control_dt, start_pose, np.asarray(commands, float))
