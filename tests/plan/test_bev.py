@@ -54,7 +54,7 @@ def test_bev_shows_the_world_texture(env1_frame):
 def test_warping_the_first_rows_and_columns_gives_the_whole_warps_pixels_there(env1_frame):
     """`project(rows=, cols=)` is what the closed loop asks for (the rows and columns its cost map's tiles lie in):
     the same bits as the whole BEV's warp there, black elsewhere, for a rendered frame and for noise."""
-    from workbench.evaluate.closed_loop import cols_used
+    from workbench.plan.costmap import cols_used
     from workbench.plan.costmap import CostMapConfig, rows_used, tile_valid_fraction
 
     proj, cfg = env1_frame.proj, CostMapConfig()

@@ -14,7 +14,7 @@ import numpy as np
 from ..geometry import planar_pose
 from ..models.model import PaternModel
 from ..plan.bev import BevConfig, BevProjector
-from ..plan.costmap import CostBackend, CostMap, CostMapConfig, TorchCosts, rows_used, seen_box, tile_valid_fraction
+from ..plan.costmap import CostBackend, CostMap, CostMapConfig, TorchCosts, cols_used, rows_used, tile_valid_fraction
 from ..plan.costtogo import CostToGo
 from ..plan.dwa import Plan, PlannerConfig, per_metre, plan, reach_m, rollout
 from ..plan.grid import CostGrid
@@ -117,15 +117,6 @@ def blocked_cells(grid: CostGrid, obstacles: np.ndarray, radius: float) -> np.nd
     for ox, oy, r in obstacles:
         blocked |= np.hypot(gx - ox, gy - oy) <= r + radius
     return blocked
-
-
-def cols_used(proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> int:
-    """BEV columns (from the left edge) that the cost map's tiles lie in, rounded up to 64: `project(cols=)` may
-    leave the rest out. (OpenCV warps a row's last columns past a multiple of its vector width one by one, in
-    other arithmetic: the rounding keeps every tile's pixels in the vector part, as in the whole BEV's warp.)"""
-    _, box = seen_box(frac, cfg)
-    cols = (box.stop - 1) * cfg.stride_px + cfg.tile_px if box.stop > box.start else 1
-    return min(proj.cfg.width_px, -(-cols // 64) * 64)
 
 
 def perceive(renderer: Renderer, proj: BevProjector, costs: CostBackend, cmap_cfg: CostMapConfig, frac: np.ndarray,

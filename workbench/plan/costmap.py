@@ -103,6 +103,15 @@ def rows_used(proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> int:
     return max(tiles, proj.seen_rows)
 
 
+def cols_used(proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> int:
+    """BEV columns (from the left edge) that the cost map's tiles lie in, rounded up to 64: `project(cols=)` may
+    leave the rest out. (OpenCV warps a row's last columns past a multiple of its vector width one by one, in
+    other arithmetic: the rounding keeps every tile's pixels in the vector part, as in the whole BEV's warp.)"""
+    _, box = seen_box(frac, cfg)
+    cols = (box.stop - 1) * cfg.stride_px + cfg.tile_px if box.stop > box.start else 1
+    return min(proj.cfg.width_px, -(-cols // 64) * 64)
+
+
 def _box_pixels(box: tuple[slice, slice], cfg: CostMapConfig) -> tuple[slice, slice]:
     """The BEV pixels the tiles of `box` cover."""
     (r, c), s, t = box, cfg.stride_px, cfg.tile_px
