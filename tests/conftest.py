@@ -39,9 +39,11 @@ SLOW_MODULES = {"test_cli.py", "test_recordings.py", "ingest/test_inputs.py", "i
 # one unit: its files share package-scoped fixtures (PATERN⁺'s adaptation, ~100 s) that a second worker would make
 # again. (xdist's own `--dist loadgroup` groups nothing under pytest 9.2: pytest-xdist issue 1386.) The longest
 # units are handed out first, the rest as workers free up: measured on 2 cores, the quick tables and the runs that
-# reuse their work folder take ~650 s, tests/adapt ~300 s, no other file a minute.
+# reuse their work folder ~400 s, evaluate's extra rows (ablations, other world, supplement, round 2) ~300 s,
+# tests/adapt ~300 s, the robots' end-to-end file ~300 s, no other file two minutes.
 SHARED_UNITS = ("tests/adapt",)
-FIRST_UNITS = ("tests/evaluate/test_evaluate_cli.py", "tests/adapt")
+FIRST_UNITS = ("tests/evaluate/test_evaluate_cli.py", "tests/evaluate/test_evaluate_rows.py", "tests/adapt",
+               "tests/test_robots.py")
 
 
 def unit_of(nodeid: str) -> str:
