@@ -98,8 +98,8 @@ def seen_box(frac: np.ndarray, cfg: CostMapConfig) -> tuple[slice, slice]:
 def rows_used(proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> int:
     """BEV rows (from the far edge) that the cost map and the seen pixels lie in: `BevProjector.project(rows=)`
     may leave the rest out."""
-    box, _ = seen_box(frac, cfg)
-    tiles = (box.stop - 1) * cfg.stride_px + cfg.tile_px if box.stop > box.start else 0
+    box = seen_box(frac, cfg)
+    tiles = _box_pixels(box, cfg)[0].stop if box[0].stop > box[0].start else 0
     return max(tiles, proj.seen_rows)
 
 
@@ -107,8 +107,8 @@ def cols_used(proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> int:
     """BEV columns (from the left edge) that the cost map's tiles lie in, rounded up to 64: `project(cols=)` may
     leave the rest out. (OpenCV warps a row's last columns past a multiple of its vector width one by one, in
     other arithmetic: the rounding keeps every tile's pixels in the vector part, as in the whole BEV's warp.)"""
-    _, box = seen_box(frac, cfg)
-    cols = (box.stop - 1) * cfg.stride_px + cfg.tile_px if box.stop > box.start else 1
+    box = seen_box(frac, cfg)
+    cols = _box_pixels(box, cfg)[1].stop if box[1].stop > box[1].start else 1
     return min(proj.cfg.width_px, -(-cols // 64) * 64)
 
 
