@@ -1,7 +1,8 @@
 """Benchmark the cost map of one camera frame at the paper's BEV size (749 x 1476 px, stride 32), in one process on
 the same 2 threads: the seen box in torch against the function as it was before (kept here as the baseline) and
 the straightforward per-tile reference, and the exported bev_cost.onnx in onnxruntime (`evaluate --cost-backend
-onnx`) against torch.
+onnx`) against torch; the seen tiles' row bands (`seen_bands`, `BevCost`'s equal ones) against their one box, in
+torch and in onnxruntime.
 
 Run: python bench/costmap.py         (targets: torch <= 15 ms; onnxruntime >= 1.0x torch; equal within 1e-4)
      env $(python scripts/narrow_simd.py) python bench/costmap.py     (torch held to AVX2; onnxruntime cannot be)
@@ -9,6 +10,7 @@ Run: python bench/costmap.py         (targets: torch <= 15 ms; onnxruntime >= 1.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tempfile
 import time
@@ -19,7 +21,7 @@ import numpy as np
 import torch
 from timing import median_ms  # bench/timing.py: scripts here run with bench/ on the path
 
-from workbench.export.artifact import export
+from workbench.export.artifact import ExportConfig, export
 from workbench.export.runtime import OnnxCosts
 from workbench.geometry import planar_pose
 from workbench.models.meta import ModelMeta
@@ -35,6 +37,7 @@ from workbench.plan.costmap import (
     cost_map,
     cost_map_per_tile,
     rows_used,
+    seen_bands,
     seen_box,
     tile_valid_fraction,
 )
@@ -84,6 +87,15 @@ def baseline_phi(model, bev, last_stride, box, cfg):
     return model.f_vis.embed(feats.permute(1, 2, 0).reshape(-1, feats.shape[0])).numpy().reshape(*n, -1)
 
 
+def band_text(bands, box, cfg) -> str:
+    """The bands' tile rows and columns, and the pixels they cover against their box's."""
+    def px(b):
+        r, c = _box_pixels(b, cfg)
+        return (r.stop - r.start) * (c.stop - c.start)
+    parts = ", ".join(f"rows {r.start}-{r.stop - 1} x cols {c.start}-{c.stop - 1}" for r, c in bands)
+    return f"{parts}: {sum(map(px, bands)) / px(box):.3f} of the box's pixels"
+
+
 def simd() -> str:
     """What each library may use: torch's ATen and oneDNN levels (env settings), onnxruntime's MLAS its own."""
     return (f"torch ATen {torch.backends.cpu.get_cpu_capability()}, oneDNN "
@@ -99,6 +111,7 @@ def main() -> None:
     frac = tile_valid_fraction(proj.valid, cfg)
     last = _fully_convolutional(model, cfg)
     box = seen_box(frac, cfg)
+    one_box = dataclasses.replace(cfg, max_bands=1)  # the seen box in one pass, as before the bands
 
     def baseline():
         return _assemble(model, baseline_phi(model, bev, last, box, cfg), frac, proj, cfg, box)
@@ -108,27 +121,41 @@ def main() -> None:
     print(f"SIMD: {simd()}")
     print(f"BEV {bev.shape[0]} x {bev.shape[1]} px, stride {cfg.stride_px}: {r} x {c} = {r * c} tiles "
           f"({int(fast.valid.sum())} seen, in a box of {box[0].stop - box[0].start} x {box[1].stop - box[1].start})")
+    print(f"row bands (max_bands {cfg.max_bands}, pass_px {cfg.pass_px}): {band_text(seen_bands(frac, cfg), box, cfg)}")
     with tempfile.TemporaryDirectory() as tmp:  # the artifact is what runs: the model saved, then exported
         model.save(Path(tmp) / "model")
         export(Path(tmp) / "model", Path(tmp) / "export")
         onnx = OnnxCosts(Path(tmp) / "export", threads=2)
+        export(Path(tmp) / "model", Path(tmp) / "export1", ExportConfig(costmap=one_box))  # the graph's one box
+        onnx_box = OnnxCosts(Path(tmp) / "export1", threads=2)
         every = np.ones_like(frac)  # every tile seen: the graph's box is then the whole BEV (as before issue 31)
         # Interleaved, call for call: on a shared machine the load drifts, and the ratios should not see it.
         timed = [lambda: cost_map(model, bev, proj, cfg, frac), baseline, lambda: onnx(bev, proj, cfg, frac),
                  lambda: onnx(bev, proj, cfg, every)]
-        t_new, t_old, t_onnx, t_onnx_all = interleaved_ms(timed, 20)
+        timed += [lambda: cost_map(model, bev, proj, one_box, frac), lambda: onnx_box(bev, proj, cfg, frac)]
+        t_new, t_old, t_onnx, t_onnx_all, t_box1, t_onnx_box = interleaved_ms(timed, 20)
         f_new, f_old, f_onnx = (FASTEST[id(fn)] for fn in timed[:3])
+        f_box1, f_onnx_box = (FASTEST[id(fn)] for fn in timed[4:])
         d_onnx = float(np.abs(onnx(bev, proj, cfg, frac).cost - fast.cost).max())
+        same = bool(np.array_equal(cost_map(model, bev, proj, one_box, frac).cost, fast.cost))
         # The same two on one thread, in CPU time: a busy machine preempts a thread rather than slowing it, so the
         # load changes this far less than wall time (here ~22 ms at load 4, ~30 at load 13: caches are shared).
         cv_threads = cv2.getNumThreads()
         torch.set_num_threads(1)
         cv2.setNumThreads(1)
         onnx1 = OnnxCosts(Path(tmp) / "export", threads=1)
-        c_new, c_onnx = interleaved_ms([lambda: cost_map(model, bev, proj, cfg, frac),
-                                        lambda: onnx1(bev, proj, cfg, frac)], 15, clock=time.thread_time)
+        onnx1_box = OnnxCosts(Path(tmp) / "export1", threads=1)
+        c_new, c_onnx, c_box1, c_onnx_box = interleaved_ms([
+            lambda: cost_map(model, bev, proj, cfg, frac), lambda: onnx1(bev, proj, cfg, frac),
+            lambda: cost_map(model, bev, proj, one_box, frac), lambda: onnx1_box(bev, proj, cfg, frac)], 15,
+            clock=time.thread_time)
         torch.set_num_threads(2)
         cv2.setNumThreads(cv_threads)
+    # The cost map alone, no onnxruntime call between: its thread pool and torch's OpenMP one may fight when
+    # interleaved, on 2 cores.
+    timed = [lambda: cost_map(model, bev, proj, cfg, frac), lambda: cost_map(model, bev, proj, one_box, frac)]
+    a_new, a_box1 = interleaved_ms(timed, 20)
+    fa_new, fa_box1 = (FASTEST[id(fn)] for fn in timed)
     t_ref = median_ms(lambda: cost_map_per_tile(model, bev, proj, cfg), 5)
     print(f"torch, the seen box: {t_new:.1f} ms median (target <= 15 ms) vs the baseline (before issue 31) "
           f"{t_old:.1f} ms: {t_old / t_new:.2f}x; max |cost difference| {np.abs(fast.cost - before.cost).max():.2e}")
@@ -139,6 +166,14 @@ def main() -> None:
           f"{t_new / t_onnx:.2f}x (target >= 1.0); max |cost difference| {d_onnx:.2e} (target <= 1e-4)")
     print(f"one thread, CPU time: onnxruntime {c_onnx:.1f} ms vs torch {c_new:.1f} ms: {c_new / c_onnx:.2f}x")
     print(f"onnxruntime with every tile seen (the whole BEV, as the graph computed before): {t_onnx_all:.1f} ms")
+    print(f"row bands vs one box, interleaved with onnxruntime: torch {t_new:.1f} vs {t_box1:.1f} ms median "
+          f"({t_box1 / t_new:.2f}x; fastest {f_new:.1f} vs {f_box1:.1f}), same costs bit for bit: {same}; "
+          f"onnxruntime {t_onnx:.1f} vs {t_onnx_box:.1f} ms ({t_onnx_box / t_onnx:.2f}x; fastest {f_onnx:.1f} vs "
+          f"{f_onnx_box:.1f})")
+    print(f"  torch alone (no onnxruntime call between): {a_new:.1f} vs {a_box1:.1f} ms median ({a_box1 / a_new:.2f}x; "
+          f"fastest {fa_new:.1f} vs {fa_box1:.1f})")
+    print(f"  one thread, CPU time: torch {c_new:.1f} vs {c_box1:.1f} ms ({c_box1 / c_new:.2f}x), onnxruntime "
+          f"{c_onnx:.1f} vs {c_onnx_box:.1f} ms ({c_onnx_box / c_onnx:.2f}x)")
     # What the closed loop saves, bit for bit: only the box around the seen tiles, from a BEV warped only as far
     # down as they and the seen pixels reach, against the pass over every tile of the whole BEV.
     whole = (slice(0, frac.shape[0]), slice(0, frac.shape[1]))

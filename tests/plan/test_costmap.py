@@ -1,3 +1,6 @@
+import itertools
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pytest
@@ -8,6 +11,7 @@ from workbench.models.model import PaternModel, load
 from workbench.models.networks import Architecture
 from workbench.plan.costmap import (
     CostMapConfig,
+    _box_pixels,
     _fully_convolutional,
     _phi_fully_convolutional,
     cost_map,
@@ -15,9 +19,11 @@ from workbench.plan.costmap import (
     extract_tiles,
     pooled_mean,
     rows_used,
+    seen_bands,
     seen_box,
     tile_valid_fraction,
 )
+from workbench.sim.camera import Renderer, lighting
 
 from .conftest import to_world
 
@@ -34,8 +40,9 @@ def test_fast_cost_map_equals_the_per_tile_reference(env1_frame, arch):
     box = np.zeros(fast.cost.shape, bool)
     box[seen_box(fast.coverage, CostMapConfig())] = True
     assert fast.valid[box].any() and not fast.valid[~box].any()
-    assert np.abs(fast.phi[box] - ref.phi[box]).max() <= 1e-4
-    assert np.isnan(fast.phi[~box]).all()  # never computed: unknown whatever they show
+    computed = ~np.isnan(fast.phi[..., 0])  # the row bands' tiles: every valid one, and no tile outside the box
+    assert computed[fast.valid].all() and not computed[~box].any() and computed.sum() < box.sum()
+    assert np.abs(fast.phi[computed] - ref.phi[computed]).max() <= 1e-4
 
 
 def test_the_seen_box_and_the_rows_it_needs_change_no_bit(env1_frame, trained_model):
@@ -106,3 +113,64 @@ def test_pooling_the_integers_is_avg_pool_bit_for_bit(pool):
     got = pooled_mean(px, pool)
     assert got.shape == (px.shape[0] // pool, px.shape[1] // pool, 3) and got.dtype == np.float32
     assert np.array_equal(got, want.permute(1, 2, 0).numpy())
+
+
+def _work(bands, cfg):
+    """What `seen_bands` minimises: the bands' BEV pixels, and pass_px per band."""
+    pixels = (_box_pixels(b, cfg) for b in bands)
+    return sum((r.stop - r.start) * (c.stop - c.start) + cfg.pass_px for r, c in pixels)
+
+
+def test_row_bands_hold_every_valid_tile_in_the_least_work():
+    """Against every split of the rows into at most max_bands bands, on small random grids."""
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        frac = (rng.random((9, 14)) < rng.random() * 0.4).astype(np.float32)
+        valid = frac >= 0.5
+        for k, pass_px in itertools.product((1, 2, 3), (0, 16384, 10**6)):
+            cfg = CostMapConfig(max_bands=k, pass_px=pass_px)
+            bands = seen_bands(frac, cfg)
+            covered = np.zeros_like(valid)
+            for band in bands:
+                covered[band] = True
+            assert len(bands) <= k and covered[valid].all() and (bands == []) == (not valid.any())
+            if not valid.any():
+                continue
+            box = seen_box(frac, cfg)
+            r0, n, least = box[0].start, box[0].stop - box[0].start, np.inf
+            for m in range(1, k + 1):
+                for cuts in itertools.combinations(range(1, n), m - 1):
+                    split = []
+                    for a, b in itertools.pairwise([0, *cuts, n]):
+                        cols = np.nonzero(valid[r0 + a: r0 + b].any(0))[0]
+                        if cols.size:
+                            split.append((slice(r0 + a, r0 + b), slice(int(cols[0]), int(cols[-1]) + 1)))
+                    least = min(least, _work(split, cfg))
+            assert _work(bands, cfg) == least
+
+
+def test_row_bands_change_no_bit_of_a_valid_tile(env1_frame, trained_model):
+    """The seen tiles' row bands against their one box (max_bands=1, the pass before the bands): every valid tile's
+    φ, utility and cost the same bits, with one thread or two, on frames from several poses, for the camera's
+    valid fraction and for one with a corner of it unseen (other bands)."""
+    model, proj, sim = load(trained_model), env1_frame.proj, env1_frame.sim
+    cfg = CostMapConfig()
+    rig, bh = sim.config.rig, sim.config.robot.body_height
+    renderer = Renderer(sim.world, rig, lighting("day"), bh, np.zeros(1), np.random.default_rng(0))
+    bevs = [env1_frame.bev] + [proj.project(cv2.cvtColor(renderer.render(0, *pose, 0.0), cv2.COLOR_BGR2RGB))
+                               for pose in ((2.0, -1.5, -0.5), (8.0, 1.0, 0.6))]
+    frac = tile_valid_fraction(proj.valid, cfg)
+    corner = frac.copy()
+    corner[10:, :22] = 0
+    threads = torch.get_num_threads()
+    try:
+        for n, bev, f in itertools.product((1, 2), bevs, (frac, corner)):
+            torch.set_num_threads(n)
+            assert len(seen_bands(f, cfg)) > 1
+            one, bands = cost_map(model, bev, proj, replace(cfg, max_bands=1), f), cost_map(model, bev, proj, cfg, f)
+            v = one.valid
+            assert np.array_equal(bands.phi[v], one.phi[v]) and np.array_equal(bands.utility[v], one.utility[v])
+            assert np.array_equal(bands.cost, one.cost)
+            assert not np.isnan(bands.phi[v]).any() and np.isnan(bands.phi).any()  # some invalid tiles skipped
+    finally:
+        torch.set_num_threads(threads)

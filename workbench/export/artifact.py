@@ -81,7 +81,7 @@ def describe(model: PaternModel, model_sha256: str, cfg: ExportConfig, grid: tup
         "bev": {**asdict(b), "channels": "RGB", "dtype": "uint8",
                 "layout": "row 0 is the far edge, column 0 the robot's left; the robot at the bottom centre"},
         "tiles": {"tile_px": c.tile_px, "stride_px": c.stride_px, "rows": grid[0], "cols": grid[1],
-                  "min_valid": c.min_valid, "unknown_cost": c.unknown_cost,
+                  "min_valid": c.min_valid, "unknown_cost": c.unknown_cost, "max_bands": c.max_bands,
                   "valid_fraction_rule": VALID_FRACTION_RULE.format(s=c.stride_px, t1=c.tile_px - 1)},
         "cost": "exp(-u_vis(f_vis(patch))) in (0, 1]: 1 (u_vis = 0) is the least preferred, lower is better",
         "preferences": prefs,

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +38,9 @@ def read_artifact(folder: str | Path) -> dict[str, Any]:
 
 
 def _config(cls: type, table: dict[str, Any]) -> Any:
-    return cls(**{f.name: table[f.name] for f in fields(cls)})
+    """The config a table of export.json records (a field it does not, as an earlier export's `max_bands`: the
+    default)."""
+    return cls(**{f.name: table[f.name] for f in fields(cls) if f.name in table})
 
 
 class OnnxCosts:
@@ -53,7 +55,8 @@ class OnnxCosts:
         self.session = session(self.folder / BEV_FILE, threads)
 
     def __call__(self, bev: np.ndarray, proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> CostMap:
-        if proj.cfg != self.bev_cfg or cfg != self.cfg:
+        # The graph's row bands change no cost (only which pixels are convolved): any caller's max_bands will do.
+        if proj.cfg != self.bev_cfg or replace(cfg, max_bands=self.cfg.max_bands) != self.cfg:
             raise WorkbenchError(f"the export is for {self.bev_cfg} and {self.cfg}, not {proj.cfg} and {cfg}",
                                  self.folder)
         cost = self.session.run(["cost"], {"bev": np.ascontiguousarray(bev, np.uint8),

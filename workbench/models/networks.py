@@ -55,13 +55,21 @@ class VisualEncoder(nn.Module):
             x = F.avg_pool2d(x, self.pool)
         return self.convolve(x, last_stride)
 
-    def convolve(self, x: torch.Tensor, last_stride: int = 2) -> torch.Tensor:
+    def convolve(self, x: torch.Tensor, last_stride: int = 2,
+                 weights: list[torch.Tensor] | None = None) -> torch.Tensor:
         """The convolutions of `features` on its normalised, pooled input (NCHW, any memory format: a channels-last
-        one runs ~2x faster in oneDNN and gives channels-last features)."""
+        one runs ~2x faster in oneDNN and gives channels-last features). `weights`: the layers' weights in another
+        memory format (`channels_last_weights`), the same values: a channels-last input otherwise has each weight
+        copied channels-last on every call."""
         for i, conv in enumerate(self.layers()):
             stride = last_stride if i == len(self.convs) - 1 else conv.stride
-            x = F.relu(F.conv2d(x, conv.weight, conv.bias, stride=stride, padding=conv.padding))
+            w = conv.weight if weights is None else weights[i]
+            x = F.relu(F.conv2d(x, w, conv.bias, stride=stride, padding=conv.padding))
         return x
+
+    def channels_last_weights(self) -> list[torch.Tensor]:
+        """The convolutions' weights copied channels-last, for `convolve` on several channels-last inputs."""
+        return [conv.weight.detach().contiguous(memory_format=torch.channels_last) for conv in self.layers()]
 
     def embed(self, pooled: torch.Tensor) -> torch.Tensor:
         """φ_vis from trunk features averaged over space (N, C)."""

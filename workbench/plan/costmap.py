@@ -1,8 +1,9 @@
 """Cost maps: the BEV tiled into 64-px patches at a stride, each through f_vis and u_vis, cost exp(-u_vis).
 
 With valid convolutions a tile's features are a crop of the whole BEV's feature map, so the map is computed in
-one fully convolutional pass; `cost_map_per_tile` is the straightforward reference it must equal. Only the box
-around the seen tiles is computed: every tile outside it is unknown whatever it shows.
+one fully convolutional pass; `cost_map_per_tile` is the straightforward reference it must equal. Only the seen
+tiles' rows are computed, in a few bands of whole tile rows, each across its own rows' seen columns (`seen_bands`):
+every tile outside them is unknown whatever it shows.
 """
 
 from __future__ import annotations
@@ -27,10 +28,18 @@ class CostMapConfig:
     stride_px: int = 32  # tile spacing, px (half a tile: the paper's BEV gives 22 x 45 tiles)
     min_valid: float = 0.5  # a tile with less of its pixels seen is unknown (the original planner)
     unknown_cost: float = 1.0  # cost of unknown ground: exp(-u) at u = 0, the worst a softplus utility gives
+    # Row bands the seen tiles are computed in at most, each across its own columns (`seen_bands`; the exported
+    # graph's are of equal row counts): the seen tiles form a diamond, and on the paper's BEV 2 bands cover ~10 %
+    # fewer pixels than their one box, 3 ~12 %. 1 is the one box. Any value gives the same bits for a valid tile.
+    max_bands: int = 3
+    # A pass's own cost beyond its pixels', in pixels: ~0.5 ms of one core, what ~16k BEV pixels' convolutions
+    # take (measured, bench/costmap.py): a band is split off only where it saves more. 0 = pixels alone.
+    pass_px: int = 16384
 
     def validate(self) -> None:
-        if not (self.tile_px > 0 and 0 < self.stride_px and 0 < self.min_valid <= 1 and self.unknown_cost >= 0):
-            raise ValueError("cost map tile_px and stride_px must be positive, min_valid in (0, 1]")
+        if not (self.tile_px > 0 and 0 < self.stride_px and 0 < self.min_valid <= 1 and self.unknown_cost >= 0
+                and self.max_bands >= 1):
+            raise ValueError("cost map tile_px, stride_px and max_bands must be positive, min_valid in (0, 1]")
 
 
 @dataclass
@@ -39,7 +48,7 @@ class CostMap:
 
     cost: np.ndarray  # (R, C) float32 exp(-u_vis) per tile; unknown_cost where not valid
     utility: np.ndarray  # (R, C) float32 u_vis per tile; NaN where not valid
-    phi: np.ndarray  # (R, C, 8) float32 φ_vis per tile (NaN outside `seen_box`); (R, C, 0) from an exported graph
+    phi: np.ndarray  # (R, C, 8) float32 φ_vis per tile (NaN outside `seen_bands`); (R, C, 0) from an exported graph
     valid: np.ndarray  # (R, C) bool: enough of the tile was seen
     coverage: np.ndarray  # (R, C) float32 fraction of each tile's pixels that were seen
     forward: np.ndarray  # (R,) tile-centre distance ahead of the robot, m
@@ -95,6 +104,44 @@ def seen_box(frac: np.ndarray, cfg: CostMapConfig) -> tuple[slice, slice]:
     return slice(int(rows[0]), int(rows[-1]) + 1), slice(int(cols[0]), int(cols[-1]) + 1)
 
 
+def seen_bands(frac: np.ndarray, cfg: CostMapConfig) -> list[tuple[slice, slice]]:
+    """At most `cfg.max_bands` boxes of consecutive tile rows of `seen_box`, each as wide as its rows' valid tiles
+    reach, that hold every valid tile for the least work: the BEV pixels they cover (what a pass's convolutions
+    take) plus `cfg.pass_px` per band, the exact split by dynamic programming over the rows. Rows with no valid
+    tile may fall outside every band; none if no tile is valid."""
+    valid = frac >= cfg.min_valid
+    box = seen_box(frac, cfg)
+    r0, n = box[0].start, box[0].stop - box[0].start
+    if n == 0:
+        return []
+    seen = valid[box[0]]
+    any_seen = seen.any(1)  # each row's first and last valid column (a row with none: past either end)
+    lo = np.where(any_seen, seen.argmax(1), frac.shape[1])
+    hi = np.where(any_seen, frac.shape[1] - 1 - seen[:, ::-1].argmax(1), -1)
+    s, t = cfg.stride_px, cfg.tile_px
+    work = np.full((n + 1, n + 1), np.inf)  # work[a, b]: the band of rows a..b-1 (box-relative); 0 if it sees none
+    for a in range(n):
+        left, right, more_rows = np.minimum.accumulate(lo[a:]), np.maximum.accumulate(hi[a:]), np.arange(n - a)
+        work[a, a + 1:] = np.where(right >= left, (more_rows * s + t) * ((right - left) * s + t) + cfg.pass_px, 0)
+    # best[b]: the least work of rows 0..b-1 in at most k bands; starts[k - 1][b]: where their last band begins (a
+    # split into one band more only replaces one that is strictly worse, so ties keep the fewer passes).
+    best, starts = work[0].copy(), [np.zeros(n + 1, int)]
+    for _ in range(1, cfg.max_bands):
+        total = best[:, None] + work  # [a, b]: rows 0..a-1 as best split so far, then the band a..b-1
+        better = total.min(0) < best
+        starts.append(np.where(better, total.argmin(0), starts[-1]))
+        best = np.where(better, total.min(0), best)
+    bands: list[tuple[slice, slice]] = []
+    b, k = n, len(starts) - 1
+    while b > 0:
+        a = int(starts[max(k, 0)][b])
+        c0, c1 = int(lo[a:b].min()), int(hi[a:b].max())
+        if c1 >= c0:
+            bands.append((slice(r0 + a, r0 + b), slice(c0, c1 + 1)))
+        b, k = a, k - 1
+    return bands[::-1]
+
+
 def rows_used(proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> int:
     """BEV rows (from the far edge) that the cost map and the seen pixels lie in: `BevProjector.project(rows=)`
     may leave the rest out."""
@@ -127,20 +174,22 @@ def pooled_mean(pixels: np.ndarray, pool: int) -> np.ndarray:
     return cv2.resize(x, (x.shape[1] // pool, x.shape[0] // pool), interpolation=cv2.INTER_AREA)
 
 
-def trunk_of_pooled(f_vis: VisualEncoder, pooled: torch.Tensor, last_stride: int) -> torch.Tensor:
+def trunk_of_pooled(f_vis: VisualEncoder, pooled: torch.Tensor, last_stride: int,
+                    weights: list[torch.Tensor] | None = None) -> torch.Tensor:
     """The trunk's features (`VisualEncoder.features`) of BEV pixels already averaged pool x pool, 0-255 (NCHW):
     normalised after pooling, on 4x fewer values (the same up to rounding, ~1e-7 in cost)."""
-    return f_vis.convolve(pooled / 255.0 - 0.5, last_stride=last_stride)
+    return f_vis.convolve(pooled / 255.0 - 0.5, last_stride=last_stride, weights=weights)
 
 
 @torch.inference_mode()
 def _phi_fully_convolutional(model: PaternModel, bev: np.ndarray, last_stride: int, box: tuple[slice, slice],
-                             cfg: CostMapConfig) -> np.ndarray:
+                             cfg: CostMapConfig, weights: list[torch.Tensor] | None = None) -> np.ndarray:
+    """φ_vis (rows, cols, 8) of the tiles of `box` in one pass over its pixels (`weights`: as `convolve`'s)."""
     n = (box[0].stop - box[0].start, box[1].stop - box[1].start)
     # Pooled first, on the integers (4x fewer values to normalise), then the convolutions channels-last: the HWC
     # array is an NHWC tensor as it is, and oneDNN's channels-last kernels take half the time of NCHW's here.
     x = torch.from_numpy(pooled_mean(bev[_box_pixels(box, cfg)], model.f_vis.pool))[None].permute(0, 3, 1, 2)
-    feats = trunk_of_pooled(model.f_vis, x, last_stride)[0, :, : n[0], : n[1]]
+    feats = trunk_of_pooled(model.f_vis, x, last_stride, weights)[0, :, : n[0], : n[1]]
     return model.f_vis.embed(feats.permute(1, 2, 0).reshape(-1, feats.shape[0])).numpy().reshape(*n, -1)
 
 
@@ -180,17 +229,23 @@ def _assemble(model: PaternModel, phi: np.ndarray, frac: np.ndarray, proj: BevPr
 def cost_map(model: PaternModel, bev: np.ndarray, proj: BevProjector, cfg: CostMapConfig = CostMapConfig(),
              frac: np.ndarray | None = None) -> CostMap:
     """The cost map of one RGB BEV made by `proj`; `frac` caches `tile_valid_fraction(proj.valid)`. Only the
-    tiles in `seen_box` are computed, exactly as in a pass over the whole BEV."""
+    tiles in `seen_bands` are computed, one fully convolutional pass per band where the model's trunk allows it
+    (else each tile cut out and embedded on its own), exactly as in a pass over the whole BEV."""
     frac = tile_valid_fraction(proj.valid, cfg) if frac is None else frac
     box = seen_box(frac, cfg)
+    (r0, r1), (c0, c1) = (box[0].start, box[0].stop), (box[1].start, box[1].stop)
+    phi = np.full((r1 - r0, c1 - c0, model.f_vis.head.out_features), np.nan, np.float32)
     last = _fully_convolutional(model, cfg)
-    if box[0].stop == box[0].start:
-        phi = np.zeros((0, 0, model.f_vis.head.out_features), np.float32)
-    elif last is None:
-        shape = (box[0].stop - box[0].start, box[1].stop - box[1].start)
-        phi = model.embed_patches(extract_tiles(bev[_box_pixels(box, cfg)], cfg)).reshape(*shape, -1)
-    else:
-        phi = _phi_fully_convolutional(model, bev, last, box, cfg)
+    weights = model.f_vis.channels_last_weights() if last is not None and r1 > r0 else None  # once, for every band
+    for band in seen_bands(frac, cfg):
+        rows, cols = slice(band[0].start - r0, band[0].stop - r0), slice(band[1].start - c0, band[1].stop - c0)
+        if last is not None:
+            phi[rows, cols] = _phi_fully_convolutional(model, bev, last, band, cfg, weights)
+        else:
+            tiles = extract_tiles(bev[_box_pixels(band, cfg)], cfg)
+            phi[rows, cols] = model.embed_patches(tiles).reshape(rows.stop - rows.start, cols.stop - cols.start, -1)
+    # The box's tiles through u_vis in one batch, the tiles of no band NaN: a GEMM's bits depend on its batch size
+    # (its blocking), so every valid tile's cost keeps the bits of the one-box pass.
     return _assemble(model, phi, frac, proj, cfg, box)
 
 
