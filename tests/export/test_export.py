@@ -100,7 +100,7 @@ def env1_bev() -> tuple[np.ndarray, BevProjector]:
 
 
 def test_bev_graph_finds_the_seen_box_in_the_valid_fraction(exported, trained_model, env1_bev):
-    """The graph computes only the box of tiles the valid fraction says were seen, wherever it lies: none (every
+    """The graph computes only the row bands of tiles the valid fraction says were seen, wherever they lie: none (every
     tile unknown), one tile in a corner of the grid (the box's pixels end at the BEV's edge), a thin strip, and
     tiles scattered over the grid with unseen ones inside their box."""
     model, onnx, cfg = load(trained_model), OnnxCosts(exported), CostMapConfig()

@@ -32,14 +32,16 @@ class CostMapConfig:
     # graph's are of equal row counts): the seen tiles form a diamond, and on the paper's BEV 2 bands cover ~10 %
     # fewer pixels than their one box, 3 ~12 %. 1 is the one box. Any value gives the same bits for a valid tile.
     max_bands: int = 3
-    # A pass's own cost beyond its pixels', in pixels: ~0.5 ms of one core, what ~16k BEV pixels' convolutions
-    # take (measured, bench/costmap.py): a band is split off only where it saves more. 0 = pixels alone.
-    pass_px: int = 16384
+    # A pass's own cost beyond its pixels', in pixels: ~0.1 ms of one core, what ~4k BEV pixels' convolutions take
+    # (bench/costmap.py, one thread in CPU time: 1-4 bands 20.8, 19.1, 18.9, 18.7 ms): a band is split off only
+    # where it saves more. 0 = pixels alone.
+    pass_px: int = 4096
 
     def validate(self) -> None:
         if not (self.tile_px > 0 and 0 < self.stride_px and 0 < self.min_valid <= 1 and self.unknown_cost >= 0
-                and self.max_bands >= 1):
-            raise ValueError("cost map tile_px, stride_px and max_bands must be positive, min_valid in (0, 1]")
+                and self.max_bands >= 1 and self.pass_px >= 0):
+            raise ValueError("cost map tile_px, stride_px and max_bands must be positive, pass_px not negative, "
+                             "min_valid in (0, 1]")
 
 
 @dataclass
