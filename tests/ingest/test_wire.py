@@ -1,6 +1,7 @@
-"""The IMU's fields read from its bytes: the values every decoder gives, on every message of the sample logs
-(CDR and ROS1, rosbags and genpy); None for anything but the plain standard layout; and a log whose Imu is
-defined otherwise (same size, fields in another order) is decoded, not misread."""
+"""The IMU's fields and the camera frames' stamps, frame ids and image bytes read from their bytes: the values every
+decoder gives, on every message of the sample logs (CDR and ROS1, rosbags and genpy); None for anything but the
+plain standard layout; and a log whose Imu is defined otherwise (same size, fields in another order) is decoded,
+not misread."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from workbench.ingest.wire import ImuReader, imu_fields
+from workbench.ingest.wire import FrameReader, ImuReader, compressed_image_fields, imu_fields
 from workbench.ros.reader import open_recording, stamp_ns
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -100,3 +101,47 @@ def test_a_log_whose_imu_is_defined_otherwise_is_decoded(tmp_path):
     got = [read(m) for m in raw]
     assert read.direct is False
     assert got == [(1_700_000_000_000_000_000 + i, 1.0, 2.0 + i, 9.81) for i in range(4)]
+
+
+def _camera(rec) -> str:
+    return next(t.name for t in rec.topics if t.msgtype == "sensor_msgs/msg/CompressedImage")
+
+
+@pytest.mark.parametrize("log", LOGS, ids=lambda p: p.name)
+def test_every_sample_camera_frame_reads_as_decoded(log):
+    with open_recording(log) as rec:  # a bag decodes only while open
+        raw = list(rec.messages([_camera(rec)], raw=[_camera(rec)]))
+        full = [m.msg.decode() for m in raw]
+        read = FrameReader()
+        stamps = [read(m.msg)[0] for m in raw]
+    assert len(raw) > 100 and read.direct
+    assert stamps == [stamp_ns(f.header) for f in full]
+    for m, f in zip(raw, full):
+        stamp, frame_id, data = compressed_image_fields(m.msg.data, m.msg.wire)
+        assert (stamp, frame_id) == (stamp_ns(f.header), f.header.frame_id) and frame_id
+        assert bytes(data) == bytes(f.data) and len(data) > 1000
+
+
+def _frame(log: str) -> tuple[bytes, str]:
+    with open_recording(ROOT / "recordings" / log) as rec:
+        m = next(iter(rec.messages([_camera(rec)], raw=[_camera(rec)])))
+        return bytes(m.msg.data), m.msg.wire
+
+
+def test_a_frame_of_anything_but_the_plain_layout_is_left_to_the_decoder():
+    cdr, wire = _frame("concrete_day.mcap")
+    assert wire == "cdr" and compressed_image_fields(cdr, "cdr") is not None
+    assert compressed_image_fields(cdr + b"\x00" * 3, "cdr") is not None  # CDR's padding to 4 bytes
+    n = struct.unpack_from("<I", cdr, 12)[0]  # frame id length, its NUL included
+    for bad in (b"\x00\x00" + cdr[2:],  # big-endian CDR
+                cdr + b"\x00" * 4,  # more than padding after the image
+                cdr[:-1],  # cut short
+                cdr[:16 + n - 1] + b"x" + cdr[16 + n:],  # no NUL after the frame id
+                cdr[:16] + b"\xff" + cdr[17:]):  # a frame id that is not UTF-8
+        assert compressed_image_fields(bad, "cdr") is None
+    assert compressed_image_fields(cdr, "xml") is None
+    ros1, wire = _frame("grass_day.bag")
+    assert wire == "ros1" and compressed_image_fields(ros1, "ros1") is not None
+    late = ros1[:4] + struct.pack("<I", 2**31) + ros1[8:]  # a stamp rosbags and genpy read differently
+    for bad in (late, ros1 + b"\x00", ros1[:-1]):
+        assert compressed_image_fields(bad, "ros1") is None

@@ -126,12 +126,12 @@ class DatasetWriter:
             raise ValueError(f"valid must be bool [{n}, {self.n_views}], not {valid.dtype} {list(valid.shape)}")
         if not (0 <= start and start + n <= self.n_samples):
             raise IndexError(f"samples {start}..{start + n} out of range for {self.n_samples} samples")
-        if not valid.all():
+        if not valid.all() and patches[~valid].any():
             # An invalid view holds zeros: whatever the caller left there is never trained on, nor hashed.
             patches = np.where(valid[:, :, None, None, None], patches, np.uint8(0))
         try:
             self._patches.seek(self._offset + start * self._per_sample)
-            self._patches.write(np.ascontiguousarray(patches).tobytes())
+            self._patches.write(np.ascontiguousarray(patches).data)  # the array's own buffer, not a copy of it
         except OSError as e:  # a full disk, a quota: one line naming the dataset
             raise write_error(e, self.out) from None
         self._views[start:start + n] = valid

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import cv2
 import numpy as np
@@ -11,15 +12,16 @@ from ..errors import WorkbenchError
 from ..ros.reader import Recording
 from .calibration import Calibration
 from .sampling import SamplePlan
+from .wire import FrameReader
 
 
 def decode_image(msg, msgtype: str) -> np.ndarray | None:
     """BGR pixels of a CompressedImage or Image message; None if undecodable."""
     data = np.frombuffer(bytes(msg.data), np.uint8)
+    if msgtype.endswith("CompressedImage"):
+        return decode_compressed(data)
     if data.size == 0:  # an empty frame: cv2.imdecode refuses it with an assertion, not None
         return None
-    if msgtype.endswith("CompressedImage"):
-        return cv2.imdecode(data, cv2.IMREAD_COLOR)
     h, w, step, enc = int(msg.height), int(msg.width), int(msg.step), str(msg.encoding).lower()
     if len(data) != step * h:
         # The ROS1 Spot driver publishes JPEG sources as `rgb8` Images holding the JPEG bytes.
@@ -31,6 +33,14 @@ def decode_image(msg, msgtype: str) -> np.ndarray | None:
     if enc == "mono8":
         return cv2.cvtColor(rows[:, :w], cv2.COLOR_GRAY2BGR)
     raise WorkbenchError(f"image encoding {enc!r} is not supported (rgb8, bgr8, mono8, or compressed)")
+
+
+def decode_compressed(data: Any) -> np.ndarray | None:
+    """BGR pixels of a CompressedImage's image bytes (any buffer, read in place); None if undecodable."""
+    pixels = np.frombuffer(data, np.uint8)
+    if pixels.size == 0:  # an empty frame: cv2.imdecode refuses it with an assertion, not None
+        return None
+    return cv2.imdecode(pixels, cv2.IMREAD_COLOR)
 
 
 def extract_patches(rec: Recording, topic: str, msgtype: str, log_order: np.ndarray, plan: SamplePlan,
@@ -50,12 +60,21 @@ def extract_patches(rec: Recording, topic: str, msgtype: str, log_order: np.ndar
     remaining = (plan.frames >= 0).sum(1)
     last_frame = plan.frames.max(1)
     buf: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    bgr = np.empty((patch_px, patch_px, 3), np.uint8)  # each view as warped, before it is turned to RGB
     next_emit, bad = 0, 0
-    for log_idx, m in enumerate(rec.messages([topic])):
+    # A CompressedImage's bytes are read in place where they are of the standard layout (wire.py): every message is
+    # read so, as the reader would have decoded it (one that does not decode is skipped, and not counted, as then).
+    frames = FrameReader() if msgtype.endswith("CompressedImage") else None
+    log_idx = -1
+    for m in rec.messages([topic], raw=[topic] if frames is not None else ()):
+        frame = frames(m.msg) if frames is not None else m.msg
+        if frame is None:
+            continue
+        log_idx += 1
         f = frame_of[log_idx]
         if f not in users:
             continue
-        img = decode_image(m.msg, msgtype)
+        img = decode_compressed(frame[2]) if frames is not None else decode_image(m.msg, msgtype)
         if img is None:
             bad += 1
         elif calib.undistort is not None:
@@ -65,9 +84,10 @@ def extract_patches(rec: Recording, topic: str, msgtype: str, log_order: np.ndar
                 buf[i] = (np.zeros((v, patch_px, patch_px, 3), np.uint8), np.zeros(v, bool))
             patches, valid = buf[i]
             if img is not None:
-                patch = cv2.warpPerspective(img, plan.homographies[i, j], (patch_px, patch_px),
-                                            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP)
-                patches[j] = patch[..., ::-1]
+                cv2.warpPerspective(img, plan.homographies[i, j], (patch_px, patch_px), dst=bgr,
+                                    flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP)
+                # BGR -> RGB straight into the sample's buffer: a tenth of a numpy copy through a reversed view
+                cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB, dst=patches[j])
                 valid[j] = True
             remaining[i] -= 1
         while next_emit < n and remaining[next_emit] == 0 and (next_emit in buf or last_frame[next_emit] < 0):

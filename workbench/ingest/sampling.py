@@ -85,11 +85,13 @@ def plan_samples(streams: Streams, calib: Calibration, cfg: SamplingConfig, gaps
     frames = np.full((n, v_max), -1, np.int64)
     homs = np.zeros((n, v_max, 3, 3))
     w, h = calib.camera.width, calib.camera.height
+    his = np.searchsorted(cam_t, t)  # frames strictly earlier than standing on the patch
+    los = np.searchsorted(frame_dist, dist_at - cfg.max_travel_back_m)
+    max_turn = np.radians(cfg.max_yaw_change_deg)
+    picks: dict[int, np.ndarray] = {}  # views kept of so many valid ones: the same whichever the sample
     for i in range(n):
-        hi = np.searchsorted(cam_t, t[i])  # frames strictly earlier than standing on the patch
-        lo = np.searchsorted(frame_dist, dist_at[i] - cfg.max_travel_back_m)
-        cand = np.arange(lo, hi)
-        cand = cand[frame_ok[cand] & (np.abs(fyaw[cand] - yaw[i]) <= np.radians(cfg.max_yaw_change_deg))]
+        cand = np.arange(los[i], his[i])
+        cand = cand[frame_ok[cand] & (np.abs(fyaw[cand] - yaw[i]) <= max_turn)]
         cand = cand[np.hypot(cam_xy[cand, 0] - x[i], cam_xy[cand, 1] - y[i]) <= cfg.max_view_distance_m]
         if cand.size == 0:
             continue
@@ -97,14 +99,16 @@ def plan_samples(streams: Streams, calib: Calibration, cfg: SamplingConfig, gaps
         hh = g[cand] @ s
         p = hh @ grid
         zpos = p[:, 2] > 1e-9
-        uu = np.where(zpos, p[:, 0] / np.where(zpos, p[:, 2], 1), -1)
-        vv = np.where(zpos, p[:, 1] / np.where(zpos, p[:, 2], 1), -1)
+        z = np.where(zpos, p[:, 2], 1)  # behind the camera: never inside, whatever its division gives
+        uu, vv = p[:, 0] / z, p[:, 1] / z
         inside = zpos & (uu >= 0) & (uu <= w - 1) & (vv >= 0) & (vv <= h - 1)
-        good = (1 - inside.mean(1)) <= cfg.max_empty_fraction
+        good = (1 - np.count_nonzero(inside, 1) / inside.shape[1]) <= cfg.max_empty_fraction
         valid = cand[good][::-1]  # nearest (latest) first
         if valid.size == 0:
             continue
-        pick = np.unique(np.round(np.linspace(0, valid.size - 1, min(v_max, valid.size))).astype(int))
+        if (pick := picks.get(valid.size)) is None:
+            pick = picks[valid.size] = np.unique(np.round(np.linspace(0, valid.size - 1,
+                                                                      min(v_max, valid.size))).astype(int))
         frames[i, : pick.size] = valid[pick]
         homs[i, : pick.size] = hh[good][::-1][pick]
     seen = frames[:, 0] >= 0

@@ -13,7 +13,7 @@ from ..ros.reader import Recording, stamp_ns
 from ..ros.reader import field as msg_field
 from .robot import PRESETS, SPOT, RobotDescription, short_joint
 from .topics import Roles
-from .wire import ImuReader
+from .wire import FrameReader, ImuReader
 
 
 @dataclass
@@ -190,7 +190,9 @@ def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -
                           roles.tf_static, roles.tf) if t]
     joint_orders: dict[tuple[str, ...], np.ndarray] = {}
     imu_fields = ImuReader()  # the IMU's fields from its bytes where they read so
-    for m in rec.messages(topics, raw=[roles.imu] if roles.imu else []):
+    frames = FrameReader() if roles.camera_type.endswith("CompressedImage") else None  # and the frames' stamps
+    raw = [t for t in (roles.imu, roles.camera if frames is not None else "") if t]
+    for m in rec.messages(topics, raw=raw):
         msg = m.msg
         if m.topic == roles.imu:
             if (imu_v := imu_fields(msg)) is None:
@@ -219,8 +221,14 @@ def read_streams(rec: Recording, roles: Roles, robot: RobotDescription = SPOT) -
                 yaw = np.nan
             odom.add(msg.header, m.log_time_ns, (p.x, p.y, p.z, yaw))
         elif m.topic == roles.camera:
-            camera.add(msg.header, m.log_time_ns, (0.0,))
-            camera_frame = camera_frame or msg.header.frame_id
+            if frames is None:
+                stamp, frame_id = stamp_ns(msg.header), msg.header.frame_id
+            elif (frame := frames(msg)) is None:
+                continue  # does not decode: the reader has a warning for it
+            else:
+                stamp, frame_id, _ = frame
+            camera.add_stamped(stamp, m.log_time_ns, (0.0,))
+            camera_frame = camera_frame or frame_id
         elif m.topic == roles.camera_info:
             if info is None:
                 k = np.asarray(msg_field(msg, "k"), float).reshape(3, 3)
