@@ -38,28 +38,38 @@ def test_every_sample_imu_message_reads_as_decoded(log):
         assert all(imu_fields(m.msg.data, m.msg.wire) == _decoded(m.msg.decode()) for m in raw)
 
 
-def _one(log: str) -> tuple[bytes, str]:
+IMU, FRAME = "sensor_msgs/msg/Imu", "sensor_msgs/msg/CompressedImage"
+
+
+def _one(log: str, msgtype: str) -> tuple[bytes, str]:
     with open_recording(ROOT / "recordings" / log) as rec:
-        m = next(iter(rec.messages([_imu(rec)], raw=[_imu(rec)])))
+        topic = next(t.name for t in rec.topics if t.msgtype == msgtype)
+        m = next(iter(rec.messages([topic], raw=[topic])))
         return bytes(m.msg.data), m.msg.wire
 
 
-def test_anything_but_the_plain_layout_is_left_to_the_decoder():
-    cdr, wire = _one("concrete_day.mcap")
-    assert wire == "cdr" and imu_fields(cdr, "cdr") is not None
+# each reader of bytes, the type it reads, and how many bytes may follow its last field (CDR pads a message to 4
+# bytes; the IMU's reader takes none, and leaves a padded message to the decoder)
+READERS = [(imu_fields, IMU, 0), (compressed_image_fields, FRAME, 3)]
+
+
+@pytest.mark.parametrize(("fields", "msgtype", "padding"), READERS, ids=["imu", "frame"])
+def test_anything_but_the_plain_layout_is_left_to_the_decoder(fields, msgtype, padding):
+    cdr, wire = _one("concrete_day.mcap", msgtype)
+    assert wire == "cdr" and fields(cdr, "cdr") is not None and fields(cdr + b"\x00" * padding, "cdr") is not None
     n = struct.unpack_from("<I", cdr, 12)[0]  # frame id length, its NUL included
     for bad in (b"\x00\x00" + cdr[2:],  # big-endian CDR
-                cdr + b"\x00",  # a byte after the last covariance
+                cdr + b"\x00" * (padding + 1),  # a byte after the last field (or its padding)
                 cdr[:-1],  # cut short
                 cdr[:16 + n - 1] + b"x" + cdr[16 + n:],  # no NUL after the frame id
                 cdr[:16] + b"\xff" + cdr[17:]):  # a frame id that is not UTF-8
-        assert imu_fields(bad, "cdr") is None
-    assert imu_fields(cdr, "xml") is None
-    ros1, wire = _one("grass_day.bag")
-    assert wire == "ros1" and imu_fields(ros1, "ros1") is not None
+        assert fields(bad, "cdr") is None
+    assert fields(cdr, "xml") is None
+    ros1, wire = _one("grass_day.bag", msgtype)
+    assert wire == "ros1" and fields(ros1, "ros1") is not None
     late = ros1[:4] + struct.pack("<I", 2**31) + ros1[8:]  # a stamp rosbags and genpy read differently
-    assert imu_fields(late, "ros1") is None
-    assert imu_fields(ros1 + b"\x00", "ros1") is None
+    for bad in (late, ros1 + b"\x00", ros1[:-1]):
+        assert fields(bad, "ros1") is None
 
 
 # sensor_msgs/Imu of the standard size, its vectors swapped: imu_fields reads it, wrongly, as the standard one
@@ -104,7 +114,7 @@ def test_a_log_whose_imu_is_defined_otherwise_is_decoded(tmp_path):
 
 
 def _camera(rec) -> str:
-    return next(t.name for t in rec.topics if t.msgtype == "sensor_msgs/msg/CompressedImage")
+    return next(t.name for t in rec.topics if t.msgtype == FRAME)
 
 
 @pytest.mark.parametrize("log", LOGS, ids=lambda p: p.name)
@@ -120,28 +130,3 @@ def test_every_sample_camera_frame_reads_as_decoded(log):
         stamp, frame_id, data = compressed_image_fields(m.msg.data, m.msg.wire)
         assert (stamp, frame_id) == (stamp_ns(f.header), f.header.frame_id) and frame_id
         assert bytes(data) == bytes(f.data) and len(data) > 1000
-
-
-def _frame(log: str) -> tuple[bytes, str]:
-    with open_recording(ROOT / "recordings" / log) as rec:
-        m = next(iter(rec.messages([_camera(rec)], raw=[_camera(rec)])))
-        return bytes(m.msg.data), m.msg.wire
-
-
-def test_a_frame_of_anything_but_the_plain_layout_is_left_to_the_decoder():
-    cdr, wire = _frame("concrete_day.mcap")
-    assert wire == "cdr" and compressed_image_fields(cdr, "cdr") is not None
-    assert compressed_image_fields(cdr + b"\x00" * 3, "cdr") is not None  # CDR's padding to 4 bytes
-    n = struct.unpack_from("<I", cdr, 12)[0]  # frame id length, its NUL included
-    for bad in (b"\x00\x00" + cdr[2:],  # big-endian CDR
-                cdr + b"\x00" * 4,  # more than padding after the image
-                cdr[:-1],  # cut short
-                cdr[:16 + n - 1] + b"x" + cdr[16 + n:],  # no NUL after the frame id
-                cdr[:16] + b"\xff" + cdr[17:]):  # a frame id that is not UTF-8
-        assert compressed_image_fields(bad, "cdr") is None
-    assert compressed_image_fields(cdr, "xml") is None
-    ros1, wire = _frame("grass_day.bag")
-    assert wire == "ros1" and compressed_image_fields(ros1, "ros1") is not None
-    late = ros1[:4] + struct.pack("<I", 2**31) + ros1[8:]  # a stamp rosbags and genpy read differently
-    for bad in (late, ros1 + b"\x00", ros1[:-1]):
-        assert compressed_image_fields(bad, "ros1") is None
