@@ -1,6 +1,7 @@
-"""The IMU's fields read from its bytes: the values every decoder gives, on every message of the sample logs
-(CDR and ROS1, rosbags and genpy); None for anything but the plain standard layout; and a log whose Imu is
-defined otherwise (same size, fields in another order) is decoded, not misread."""
+"""The IMU's fields and the camera frames' stamps, frame ids and image bytes read from their bytes: the values every
+decoder gives, on every message of the sample logs (CDR and ROS1, rosbags and genpy); None for anything but the
+plain standard layout; and a log whose Imu is defined otherwise (same size, fields in another order) is decoded,
+not misread."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from workbench.ingest.wire import ImuReader, imu_fields
+from workbench.ingest.wire import FrameReader, ImuReader, compressed_image_fields, imu_fields
 from workbench.ros.reader import open_recording, stamp_ns
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -37,28 +38,38 @@ def test_every_sample_imu_message_reads_as_decoded(log):
         assert all(imu_fields(m.msg.data, m.msg.wire) == _decoded(m.msg.decode()) for m in raw)
 
 
-def _one(log: str) -> tuple[bytes, str]:
+IMU, FRAME = "sensor_msgs/msg/Imu", "sensor_msgs/msg/CompressedImage"
+
+
+def _one(log: str, msgtype: str) -> tuple[bytes, str]:
     with open_recording(ROOT / "recordings" / log) as rec:
-        m = next(iter(rec.messages([_imu(rec)], raw=[_imu(rec)])))
+        topic = next(t.name for t in rec.topics if t.msgtype == msgtype)
+        m = next(iter(rec.messages([topic], raw=[topic])))
         return bytes(m.msg.data), m.msg.wire
 
 
-def test_anything_but_the_plain_layout_is_left_to_the_decoder():
-    cdr, wire = _one("concrete_day.mcap")
-    assert wire == "cdr" and imu_fields(cdr, "cdr") is not None
+# each reader of bytes, the type it reads, and how many bytes may follow its last field (CDR pads a message to 4
+# bytes; the IMU's reader takes none, and leaves a padded message to the decoder)
+READERS = [(imu_fields, IMU, 0), (compressed_image_fields, FRAME, 3)]
+
+
+@pytest.mark.parametrize(("fields", "msgtype", "padding"), READERS, ids=["imu", "frame"])
+def test_anything_but_the_plain_layout_is_left_to_the_decoder(fields, msgtype, padding):
+    cdr, wire = _one("concrete_day.mcap", msgtype)
+    assert wire == "cdr" and fields(cdr, "cdr") is not None and fields(cdr + b"\x00" * padding, "cdr") is not None
     n = struct.unpack_from("<I", cdr, 12)[0]  # frame id length, its NUL included
     for bad in (b"\x00\x00" + cdr[2:],  # big-endian CDR
-                cdr + b"\x00",  # a byte after the last covariance
+                cdr + b"\x00" * (padding + 1),  # a byte after the last field (or its padding)
                 cdr[:-1],  # cut short
                 cdr[:16 + n - 1] + b"x" + cdr[16 + n:],  # no NUL after the frame id
                 cdr[:16] + b"\xff" + cdr[17:]):  # a frame id that is not UTF-8
-        assert imu_fields(bad, "cdr") is None
-    assert imu_fields(cdr, "xml") is None
-    ros1, wire = _one("grass_day.bag")
-    assert wire == "ros1" and imu_fields(ros1, "ros1") is not None
+        assert fields(bad, "cdr") is None
+    assert fields(cdr, "xml") is None
+    ros1, wire = _one("grass_day.bag", msgtype)
+    assert wire == "ros1" and fields(ros1, "ros1") is not None
     late = ros1[:4] + struct.pack("<I", 2**31) + ros1[8:]  # a stamp rosbags and genpy read differently
-    assert imu_fields(late, "ros1") is None
-    assert imu_fields(ros1 + b"\x00", "ros1") is None
+    for bad in (late, ros1 + b"\x00", ros1[:-1]):
+        assert fields(bad, "ros1") is None
 
 
 # sensor_msgs/Imu of the standard size, its vectors swapped: imu_fields reads it, wrongly, as the standard one
@@ -100,3 +111,22 @@ def test_a_log_whose_imu_is_defined_otherwise_is_decoded(tmp_path):
     got = [read(m) for m in raw]
     assert read.direct is False
     assert got == [(1_700_000_000_000_000_000 + i, 1.0, 2.0 + i, 9.81) for i in range(4)]
+
+
+def _camera(rec) -> str:
+    return next(t.name for t in rec.topics if t.msgtype == FRAME)
+
+
+@pytest.mark.parametrize("log", LOGS, ids=lambda p: p.name)
+def test_every_sample_camera_frame_reads_as_decoded(log):
+    with open_recording(log) as rec:  # a bag decodes only while open
+        raw = list(rec.messages([_camera(rec)], raw=[_camera(rec)]))
+        full = [m.msg.decode() for m in raw]
+        read = FrameReader()
+        stamps = [read(m.msg)[0] for m in raw]
+    assert len(raw) > 100 and read.direct
+    assert stamps == [stamp_ns(f.header) for f in full]
+    for m, f in zip(raw, full):
+        stamp, frame_id, data = compressed_image_fields(m.msg.data, m.msg.wire)
+        assert (stamp, frame_id) == (stamp_ns(f.header), f.header.frame_id) and frame_id
+        assert bytes(data) == bytes(f.data) and len(data) > 1000
