@@ -16,6 +16,7 @@ import pytest
 
 from tests import test_executors
 from tests.cli_helpers import error_with_topics, one_line_error, run
+from tests.ray_nodes import Nodes
 from tests.test_executors import square
 from workbench.executors import TaskFailed
 
@@ -186,17 +187,43 @@ def test_a_recording_failing_mid_fleet_keeps_the_others_and_resume_completes(clu
     assert digest(out) == digest(clean) and not building.exists()
 
 
-def test_ray_evaluate_gives_the_numbers_of_local(cluster, trained_model, known_datasets, tmp_path):
+EVALUATE = ("evaluate", "--env", "1", "--methods", "geometric,patern-", "--quick", "--trials", "2", "--quiet")
+
+
+def evaluate_json(model: Path, known: list[Path], work: Path, out: Path, *flags: str) -> dict:
+    """`evaluate --json`'s result, less what says where and how long it ran (checked: the executor's name)."""
+    res = run(*EVALUATE, "--model", model, "--known", *known, "--work", work, "--json", out, *flags)
+    assert res.returncode == 0, res.stderr
+    table = json.loads(out.read_text())
+    assert table["provenance"].pop("executor") == ("ray" if "ray" in flags else "local")
+    assert 0 < table["provenance"].pop("trials_s") <= table["provenance"].pop("wall_s")
+    assert len(table["per_trial"]) == 4
+    return table
+
+
+@pytest.fixture(scope="module")
+def local_table(trained_model, known_datasets, tmp_path_factory) -> tuple[dict, Path]:
+    """--executor local's result, and the work folder every run shares (its labeled walks made once)."""
+    folder = tmp_path_factory.mktemp("evaluate")
+    return evaluate_json(trained_model, known_datasets, folder / "work", folder / "local.json"), folder / "work"
+
+
+def test_ray_evaluate_gives_the_numbers_of_local(cluster, local_table, trained_model, known_datasets, tmp_path):
     _, address = cluster
-    tables = {}
-    for name, flags in (("local", []), ("ray", ["--executor", "ray", "--address", address])):
-        js = tmp_path / f"{name}.json"
-        res = run("evaluate", "--env", "1", "--methods", "geometric,patern-", "--quick", "--trials", "2",
-                  "--model", trained_model, "--known", *known_datasets, "--work", tmp_path / "work", "--json", js,
-                  "--quiet", *flags)
-        assert res.returncode == 0, res.stderr
-        tables[name] = json.loads(js.read_text())
-        assert tables[name]["provenance"].pop("executor") == name
-        tables[name]["provenance"].pop("wall_s")
-    assert tables["ray"] == tables["local"]
-    assert len(tables["ray"]["per_trial"]) == 4
+    local, work = local_table
+    table = evaluate_json(trained_model, known_datasets, work, tmp_path / "ray.json", "--executor", "ray",
+                          "--address", address)
+    assert table == local
+
+
+def test_ray_evaluate_across_nodes_gives_the_numbers_of_local(local_table, trained_model, known_datasets, tmp_path):
+    """On a cluster started as on machines of its own (`ray start --head`, `ray start --address`), the head
+    without CPUs: every trial runs on the other node, from the worlds and model the command put in the head's
+    object store, with the workbench that node imports."""
+    local, work = local_table
+    with Nodes() as nodes:
+        nodes.start(cpus=0)
+        nodes.start(cpus=1)
+        table = evaluate_json(trained_model, known_datasets, work, tmp_path / "ray.json", "--executor", "ray",
+                              "--address", nodes.address)
+    assert table == local

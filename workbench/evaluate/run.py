@@ -97,6 +97,9 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
         require_onnx()  # before any work
     t0 = time.perf_counter()
     suite = Suite(work, model_path, known, truth, cfg.suite, cfg.loop, log)  # checks the inputs before any work
+    warm = getattr(executor, "warm", None)  # Ray's: its workers start and import while the worlds and models build
+    if warm is not None:
+        warm(run_one, min(len(todo) * cfg.trials, executor.workers), wait=False)
     worlds = {e: build(e, cfg.world_seed, truth, cfg.route_fraction, cfg.reference, suite.profile) for e in envs}
     others = {e: build(e, cfg.adapt_world_seed, truth, cfg.route_fraction, cfg.reference, suite.profile)
               for e in envs if cfg.adapt_world_seed is not None and e != "1"}
@@ -123,12 +126,14 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
     shared = Shared(worlds, models, {n: b.folder for n, b in exports.items() if isinstance(b, OnnxCosts)}, cfg.loop,
                     exports, recorder)
     metrics: dict[int, TrialMetrics] = {}
+    t_trials = time.perf_counter()
     for i, result in executor.map(run_one, tasks, shared):
         if isinstance(result, TaskFailed):
             raise WorkbenchError(result.message)
         metrics[i] = result
         if progress is not None:
             progress(len(metrics), len(tasks))
+    trials_s = time.perf_counter() - t_trials
     results = Results()
     for row, env in degenerate:
         results.mark_degenerate(row, env)
@@ -147,6 +152,9 @@ def evaluate(envs: list[str], methods: list[str], model_path: str, known: list[s
                     for n, b in exports.items() if isinstance(b, OnnxCosts)},
         "executor": executor.name,
         "wall_s": round(time.perf_counter() - t0, 1),
+        # The part of wall_s from handing the trials to the executor to its last result (on Ray: the worlds and
+        # models put in its object store, what is left of its workers' start, the trials).
+        "trials_s": round(trials_s, 1),
     }
     return results, provenance
 

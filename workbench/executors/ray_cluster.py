@@ -86,23 +86,27 @@ class RayExecutor:
         self._started = True
         self._warmed.clear()
 
-    def warm(self, fn: Callable[..., Any], n: int | None = None) -> None:
-        """On the local instance this executor started: start n worker processes (default: one per CPU) at once,
-        each importing the modules of `fn` (what its tasks' first calls would import), before any task. Ray starts
-        workers on first use, so the first tasks would otherwise wait on a process start and its imports (≈ 3 s of
-        ingest's). `map` calls it; call it first to have the workers ready before a timed run. Best effort:
-        whatever does not start in WARM_S is left to Ray."""
+    def warm(self, fn: Callable[..., Any], n: int | None = None, wait: bool = True) -> None:
+        """Start n worker processes (default: one per CPU) at once, each importing the modules of `fn` (what its
+        tasks' first calls would import), before any task. Ray starts a command's workers on first use, on a
+        cluster too (they belong to the command's job), so the first tasks would otherwise wait on a process start
+        and its imports (≈ 3 s of ingest's; evaluate's, torch's among them, ≈ 6 s on two loaded cores). `map`
+        calls it on the local instance this executor started, waiting; `evaluate` calls it with `wait=False`
+        before it builds its worlds and models, so that the workers start meanwhile, here or on the cluster's
+        nodes. Best effort: a wait ends after WARM_S, and whatever has not started by then is left to Ray."""
         n = n or self.workers  # (connects first)
         modules = _modules(fn)
-        if not self._started or self.address is not None or n <= self._warmed.get(modules, 0):
+        if not self._started or n <= self._warmed.get(modules, 0):
             return
         remote = self.ray.remote(num_cpus=1, max_retries=0)(_warm_up)
         refs = [remote.remote(n, modules) for _ in range(n)]
+        self._warmed[modules] = n
+        if not wait:
+            return
         try:
             self.ray.wait(refs, num_returns=len(refs), timeout=WARM_S)
         except Exception:  # noqa: BLE001 - a warm-up is never worth failing the command over
             pass
-        self._warmed[modules] = n
 
     def close(self) -> None:
         """Stop the Ray instance this executor started, or leave the cluster it connected to."""
@@ -123,7 +127,8 @@ class RayExecutor:
             return
         self._connect()
         ray = self.ray
-        self.warm(fn, min(len(tasks), self.workers))
+        if self.address is None:  # (on a cluster, only when asked: the tasks below would start them as soon)
+            self.warm(fn, min(len(tasks), self.workers))
         remote = ray.remote(num_cpus=1, max_retries=0)(_run)
         fn_ref = ray.put(fn)
         box = None if shared is None else (ray.put(shared),)  # in a tuple: handed to the task unresolved
