@@ -84,7 +84,8 @@ def main() -> None:
         second = None
         print(f"Ray head at {nodes.address} started in {head_s:.1f} s (untimed); load average {load()} "
               f"({os.cpu_count()} CPUs); CPU pressure: {pressure()}")
-        print(f"{'arm':<8} {'round':>5} {'wall s':>7} {'trials s':>8}  {'load (1, 5, 15 min)':<20} result vs local")
+        print(f"{'arm':<8} {'round':>5} {'wall s':>7} {'trials s':>8}  {'load (1, 5, 15 min)':<20} "
+              f"{'CPU pressure (10 s)':>8}  result vs local")
         walls: dict[str, list[float]] = {a: [] for a in ARMS}
         trials: dict[str, list[float]] = {a: [] for a in ARMS}
         reference: Path | None = None
@@ -110,16 +111,19 @@ def main() -> None:
                     verdict = f"{'identical' if same else 'DIFFERS'}: {line}"
                 walls[arm].append(wall)
                 trials[arm].append(js["provenance"]["trials_s"])
-                print(f"{arm:<8} {r + 1:>5} {wall:7.1f} {js['provenance']['trials_s']:8.1f}  {load():<20} {verdict}",
-                      flush=True)
+                print(f"{arm:<8} {r + 1:>5} {wall:7.1f} {js['provenance']['trials_s']:8.1f}  {load():<20} "
+                      f"{pressure().split()[0]:>6} % {verdict}", flush=True)
         n = len(js["per_trial"])
-        med = {a: statistics.median(walls[a]) for a in ARMS}
-        tmed = {a: statistics.median(trials[a]) for a in ARMS}
         print(f"\n{n} trials (geometric, patern- x 2-D, 3-D x {args.trials}); medians of {args.rounds} round(s)")
-        print(f"whole command: local --jobs 1 {med['local']:.1f} s, Ray 1 node {med['ray-1']:.1f} s, 2 nodes "
-              f"{med['ray-2']:.1f} s; 2 nodes vs 1: {med['ray-1'] / med['ray-2']:.2f}x (target >= 1.7)")
-        print(f"trials' part:  local --jobs 1 {tmed['local']:.1f} s, Ray 1 node {tmed['ray-1']:.1f} s, 2 nodes "
-              f"{tmed['ray-2']:.1f} s; 2 nodes vs 1: {tmed['ray-1'] / tmed['ray-2']:.2f}x")
+        for what, runs in (("whole command", walls), ("trials' part ", trials)):
+            med = {a: statistics.median(runs[a]) for a in ARMS}
+            # The 1- and 2-node runs of a round are back to back: their ratio, round by round, is the least moved
+            # by the neighbours' load drifting over the whole benchmark.
+            paired = [one / two for one, two in zip(runs["ray-1"], runs["ray-2"])]
+            print(f"{what}: local --jobs 1 {med['local']:.1f} s, Ray 1 node {med['ray-1']:.1f} s, 2 nodes "
+                  f"{med['ray-2']:.1f} s; 2 nodes vs 1: {med['ray-1'] / med['ray-2']:.2f}x of the medians, "
+                  f"{statistics.median(paired):.2f}x the median of each round's "
+                  f"({', '.join(f'{p:.2f}' for p in paired)}) (target >= 1.7)")
         print(f"results: every Ray run {'identical to' if same_all else 'DIFFERS from'} --executor local's "
               f"(scripts/compare_tables.py)")
     print(f"load average after: {load()}; CPU pressure: {pressure()}")

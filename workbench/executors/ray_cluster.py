@@ -94,7 +94,8 @@ class RayExecutor:
         calls it on the local instance this executor started, waiting; `evaluate` calls it with `wait=False`
         before it builds its worlds and models, so that the workers start meanwhile, here or on the cluster's
         nodes. Best effort: a wait ends after WARM_S, and whatever has not started by then is left to Ray."""
-        n = n or self.workers  # (connects first)
+        self._connect()
+        n = n or self.workers
         modules = _modules(fn)
         if not self._started or n <= self._warmed.get(modules, 0):
             return
