@@ -111,7 +111,8 @@ def main() -> None:
     frac = tile_valid_fraction(proj.valid, cfg)
     last = _fully_convolutional(model, cfg)
     box = seen_box(frac, cfg)
-    one_box = dataclasses.replace(cfg, max_bands=1)  # the seen box in one pass, as before the bands
+    # The torch default is the seen box in one pass (max_bands 1); the graph's bands, timed in torch beside it.
+    banded = dataclasses.replace(cfg, max_bands=ExportConfig().graph_bands)
 
     def baseline():
         return _assemble(model, baseline_phi(model, bev, last, box, cfg), frac, proj, cfg, box)
@@ -121,23 +122,24 @@ def main() -> None:
     print(f"SIMD: {simd()}")
     print(f"BEV {bev.shape[0]} x {bev.shape[1]} px, stride {cfg.stride_px}: {r} x {c} = {r * c} tiles "
           f"({int(fast.valid.sum())} seen, in a box of {box[0].stop - box[0].start} x {box[1].stop - box[1].start})")
-    print(f"row bands (max_bands {cfg.max_bands}, pass_px {cfg.pass_px}): {band_text(seen_bands(frac, cfg), box, cfg)}")
+    print(f"row bands (max_bands {banded.max_bands}, pass_px {cfg.pass_px}): "
+          f"{band_text(seen_bands(frac, banded), box, cfg)}")
     with tempfile.TemporaryDirectory() as tmp:  # the artifact is what runs: the model saved, then exported
         model.save(Path(tmp) / "model")
         export(Path(tmp) / "model", Path(tmp) / "export")
         onnx = OnnxCosts(Path(tmp) / "export", threads=2)
-        export(Path(tmp) / "model", Path(tmp) / "export1", ExportConfig(costmap=one_box))  # the graph's one box
+        export(Path(tmp) / "model", Path(tmp) / "export1", ExportConfig(graph_bands=1))  # the graph's one box
         onnx_box = OnnxCosts(Path(tmp) / "export1", threads=2)
         every = np.ones_like(frac)  # every tile seen: the graph's box is then the whole BEV (as before issue 31)
         # Interleaved, call for call: on a shared machine the load drifts, and the ratios should not see it.
         timed = [lambda: cost_map(model, bev, proj, cfg, frac), baseline, lambda: onnx(bev, proj, cfg, frac),
                  lambda: onnx(bev, proj, cfg, every)]
-        timed += [lambda: cost_map(model, bev, proj, one_box, frac), lambda: onnx_box(bev, proj, cfg, frac)]
+        timed += [lambda: cost_map(model, bev, proj, banded, frac), lambda: onnx_box(bev, proj, cfg, frac)]
         t_new, t_old, t_onnx, t_onnx_all, t_box1, t_onnx_box = interleaved_ms(timed, 20)
         f_new, f_old, f_onnx = (FASTEST[id(fn)] for fn in timed[:3])
         f_box1, f_onnx_box = (FASTEST[id(fn)] for fn in timed[4:])
         d_onnx = float(np.abs(onnx(bev, proj, cfg, frac).cost - fast.cost).max())
-        same = bool(np.array_equal(cost_map(model, bev, proj, one_box, frac).cost, fast.cost))
+        same = bool(np.array_equal(cost_map(model, bev, proj, banded, frac).cost, fast.cost))
         # The same two on one thread, in CPU time: a busy machine preempts a thread rather than slowing it, so the
         # load changes this far less than wall time (here ~22 ms at load 4, ~30 at load 13: caches are shared).
         cv_threads = cv2.getNumThreads()
@@ -147,13 +149,13 @@ def main() -> None:
         onnx1_box = OnnxCosts(Path(tmp) / "export1", threads=1)
         c_new, c_onnx, c_box1, c_onnx_box = interleaved_ms([
             lambda: cost_map(model, bev, proj, cfg, frac), lambda: onnx1(bev, proj, cfg, frac),
-            lambda: cost_map(model, bev, proj, one_box, frac), lambda: onnx1_box(bev, proj, cfg, frac)], 15,
+            lambda: cost_map(model, bev, proj, banded, frac), lambda: onnx1_box(bev, proj, cfg, frac)], 15,
             clock=time.thread_time)
         torch.set_num_threads(2)
         cv2.setNumThreads(cv_threads)
     # The cost map alone, no onnxruntime call between: its thread pool and torch's OpenMP one may fight when
     # interleaved, on 2 cores.
-    timed = [lambda: cost_map(model, bev, proj, cfg, frac), lambda: cost_map(model, bev, proj, one_box, frac)]
+    timed = [lambda: cost_map(model, bev, proj, cfg, frac), lambda: cost_map(model, bev, proj, banded, frac)]
     a_new, a_box1 = interleaved_ms(timed, 20)
     fa_new, fa_box1 = (FASTEST[id(fn)] for fn in timed)
     t_ref = median_ms(lambda: cost_map_per_tile(model, bev, proj, cfg), 5)
@@ -166,13 +168,13 @@ def main() -> None:
           f"{t_new / t_onnx:.2f}x (target >= 1.0); max |cost difference| {d_onnx:.2e} (target <= 1e-4)")
     print(f"one thread, CPU time: onnxruntime {c_onnx:.1f} ms vs torch {c_new:.1f} ms: {c_new / c_onnx:.2f}x")
     print(f"onnxruntime with every tile seen (the whole BEV, as the graph computed before): {t_onnx_all:.1f} ms")
-    print(f"row bands vs one box, interleaved with onnxruntime: torch {t_new:.1f} vs {t_box1:.1f} ms median "
-          f"({t_box1 / t_new:.2f}x; fastest {f_new:.1f} vs {f_box1:.1f}), same costs bit for bit: {same}; "
+    print(f"row bands vs one box, interleaved with onnxruntime: torch {t_box1:.1f} vs {t_new:.1f} ms median "
+          f"({t_new / t_box1:.2f}x; fastest {f_box1:.1f} vs {f_new:.1f}), same costs bit for bit: {same}; "
           f"onnxruntime {t_onnx:.1f} vs {t_onnx_box:.1f} ms ({t_onnx_box / t_onnx:.2f}x; fastest {f_onnx:.1f} vs "
           f"{f_onnx_box:.1f})")
-    print(f"  torch alone (no onnxruntime call between): {a_new:.1f} vs {a_box1:.1f} ms median ({a_box1 / a_new:.2f}x; "
-          f"fastest {fa_new:.1f} vs {fa_box1:.1f})")
-    print(f"  one thread, CPU time: torch {c_new:.1f} vs {c_box1:.1f} ms ({c_box1 / c_new:.2f}x), onnxruntime "
+    print(f"  torch alone (no onnxruntime call between): {a_box1:.1f} vs {a_new:.1f} ms median ({a_new / a_box1:.2f}x; "
+          f"fastest {fa_box1:.1f} vs {fa_new:.1f})")
+    print(f"  one thread, CPU time: torch {c_box1:.1f} vs {c_new:.1f} ms ({c_new / c_box1:.2f}x), onnxruntime "
           f"{c_onnx:.1f} vs {c_onnx_box:.1f} ms ({c_onnx_box / c_onnx:.2f}x)")
     # What the closed loop saves, bit for bit: only the box around the seen tiles, from a BEV warped only as far
     # down as they and the seen pixels reach, against the pass over every tile of the whole BEV.

@@ -33,16 +33,18 @@ from .conftest import to_world
 def test_fast_cost_map_equals_the_per_tile_reference(env1_frame, arch):
     torch.manual_seed(1)
     model = PaternModel(arch, 10, ModelMeta([], [f"f{i}" for i in range(10)]))
-    fast = cost_map(model, env1_frame.bev, env1_frame.proj)
     ref = cost_map_per_tile(model, env1_frame.bev, env1_frame.proj)
-    assert fast.cost.shape == (22, 45)
-    assert np.abs(fast.cost - ref.cost).max() <= 1e-4
-    box = np.zeros(fast.cost.shape, bool)
-    box[seen_box(fast.coverage, CostMapConfig())] = True
-    assert fast.valid[box].any() and not fast.valid[~box].any()
-    computed = ~np.isnan(fast.phi[..., 0])  # the row bands' tiles: every valid one, and no tile outside the box
-    assert computed[fast.valid].all() and not computed[~box].any() and computed.sum() < box.sum()
-    assert np.abs(fast.phi[computed] - ref.phi[computed]).max() <= 1e-4
+    for cfg in (CostMapConfig(), CostMapConfig(max_bands=3)):  # torch's default one box, the graph's row bands
+        fast = cost_map(model, env1_frame.bev, env1_frame.proj, cfg)
+        assert fast.cost.shape == (22, 45)
+        assert np.abs(fast.cost - ref.cost).max() <= 1e-4
+        box = np.zeros(fast.cost.shape, bool)
+        box[seen_box(fast.coverage, cfg)] = True
+        assert fast.valid[box].any() and not fast.valid[~box].any()
+        computed = ~np.isnan(fast.phi[..., 0])  # every valid tile, none outside the box; bands: fewer than the box
+        assert computed[fast.valid].all() and not computed[~box].any()
+        assert computed.sum() == box.sum() if cfg.max_bands == 1 else computed.sum() < box.sum()
+        assert np.abs(fast.phi[computed] - ref.phi[computed]).max() <= 1e-4
 
 
 def test_the_seen_box_and_the_rows_it_needs_change_no_bit(env1_frame, trained_model):
@@ -154,7 +156,7 @@ def test_row_bands_change_no_bit_of_a_valid_tile(env1_frame, trained_model):
     φ, utility and cost the same bits, with one thread or two, on frames from several poses, for the camera's
     valid fraction and for one with a corner of it unseen (other bands)."""
     model, proj, sim = load(trained_model), env1_frame.proj, env1_frame.sim
-    cfg = CostMapConfig()
+    cfg = CostMapConfig(max_bands=3)  # the exported graph's count (torch's default is the one box)
     rig, bh = sim.config.rig, sim.config.robot.body_height
     renderer = Renderer(sim.world, rig, lighting("day"), bh, np.zeros(1), np.random.default_rng(0))
     bevs = [env1_frame.bev] + [proj.project(cv2.cvtColor(renderer.render(0, *pose, 0.0), cv2.COLOR_BGR2RGB))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +49,13 @@ class ExportConfig:
     check_patches: int = 16  # random patches the export is checked on: not the traced 2, so dynamic N is exercised
     bev: BevConfig = field(default_factory=BevConfig)  # the BEV the graph takes: its size is fixed in the graph
     costmap: CostMapConfig = field(default_factory=CostMapConfig)  # tiles, stride, min_valid, unknown cost
+    # bev_cost.onnx's row bands of equal tile-row counts (its `max_bands`; torch's cost map keeps its own): measured
+    # idle, onnxruntime ran 3 bands 1.07x as fast as the one box on 2 threads, 1.13x on one (bench/costmap.py)
+    graph_bands: int = 3
+
+    def graph_costmap(self) -> CostMapConfig:
+        """The cost map's config as the exported graph computes it (its row bands)."""
+        return replace(self.costmap, max_bands=self.graph_bands)
 
 
 def _write_onnx(path: Path, module: torch.nn.Module, args: tuple[torch.Tensor, ...], inputs: list[str],
@@ -69,7 +76,7 @@ def _io(name: str, shape: list[Any], dtype: str) -> dict[str, Any]:
 def describe(model: PaternModel, model_sha256: str, cfg: ExportConfig, grid: tuple[int, int],
              files: dict[str, str]) -> dict[str, Any]:
     """export.json: what a deployment needs to feed both graphs and read their output."""
-    b, c = cfg.bev, cfg.costmap
+    b, c = cfg.bev, cfg.graph_costmap()
     meta = model.meta
     prefs = meta.preferences
     ad = meta.adaptation
@@ -115,7 +122,7 @@ def _check(model: PaternModel, patch_onnx: Path, bev_onnx: Path, cfg: ExportConf
     inside = part[grid[0] // 3: grid[0] // 2 + 1, grid[1] // 4: grid[1] // 2 + 1]
     inside[:] = rng.random(inside.shape)
     worst = float(np.abs(got - want).max())
-    bev_session, bev_cost = session(bev_onnx), BevCost(model, cfg.costmap, grid)
+    bev_session, bev_cost = session(bev_onnx), BevCost(model, cfg.graph_costmap(), grid)
     for frac in (np.ones(grid, np.float32), part):
         grid_got = bev_session.run(["cost"], {"bev": bev, "valid_fraction": frac})[0]
         with torch.no_grad():
@@ -147,7 +154,7 @@ def export(model_path: str | Path, out: str | Path, cfg: ExportConfig = ExportCo
     check_out(out, force, replaceable=lambda p: (p / META_FILE).is_file(), what="export")
     require_onnx()
     cfg.bev.validate()
-    cfg.costmap.validate()
+    cfg.graph_costmap().validate()
     model = load(model_path)
     rows, cols = tile_grid((cfg.bev.height_px, cfg.bev.width_px), cfg.costmap)
     grid = (len(rows), len(cols))
@@ -155,8 +162,8 @@ def export(model_path: str | Path, out: str | Path, cfg: ExportConfig = ExportCo
     with atomic_output(out, folder=True) as tmp:  # a failed export or check leaves nothing behind
         _write_onnx(tmp / PATCH_FILE, PatchCost(model), (torch.zeros(2, 64, 64, 3, dtype=torch.uint8),),
                     ["patches"], ["cost"], {"patches": {0: "N"}, "cost": {0: "N"}}, cfg.opset)
-        _write_onnx(tmp / BEV_FILE, BevCost(model, cfg.costmap, grid), bev_args, ["bev", "valid_fraction"], ["cost"],
-                    None, cfg.opset)
+        _write_onnx(tmp / BEV_FILE, BevCost(model, cfg.graph_costmap(), grid), bev_args, ["bev", "valid_fraction"],
+                    ["cost"], None, cfg.opset)
         _check(model, tmp / PATCH_FILE, tmp / BEV_FILE, cfg, grid)
         meta = describe(model, sha256(model_path), cfg, grid, {f: sha256(tmp / f) for f in (PATCH_FILE, BEV_FILE)})
         (tmp / META_FILE).write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n")

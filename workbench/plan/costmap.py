@@ -29,9 +29,11 @@ class CostMapConfig:
     min_valid: float = 0.5  # a tile with less of its pixels seen is unknown (the original planner)
     unknown_cost: float = 1.0  # cost of unknown ground: exp(-u) at u = 0, the worst a softplus utility gives
     # Row bands the seen tiles are computed in at most, each across its own columns (`seen_bands`; the exported
-    # graph's are of equal row counts): the seen tiles form a diamond, and on the paper's BEV 2 bands cover ~10 %
-    # fewer pixels than their one box, 3 ~12 %. 1 is the one box. Any value gives the same bits for a valid tile.
-    max_bands: int = 3
+    # graph's are of equal row counts, `ExportConfig.graph_bands`): the seen tiles form a diamond, and on the paper's
+    # BEV 2 bands cover ~10 % fewer pixels than their one box, 3 ~12 %. Any value gives the same bits for a valid
+    # tile. 1, the one box: in torch, measured idle, 3 bands were slower (0.94x on 2 threads, 0.97x on one: each
+    # pass's thread start-up and weight reorders cost more than the pixels save); onnxruntime gains (1.07-1.13x).
+    max_bands: int = 1
     # A pass's own cost beyond its pixels', in pixels: ~0.1 ms of one core, what ~4k BEV pixels' convolutions take
     # (bench/costmap.py, one thread in CPU time: 1-4 bands 20.8, 19.1, 18.9, 18.7 ms): a band is split off only
     # where it saves more. 0 = pixels alone.
