@@ -135,9 +135,9 @@ def main() -> None:
         timed = [lambda: cost_map(model, bev, proj, cfg, frac), baseline, lambda: onnx(bev, proj, cfg, frac),
                  lambda: onnx(bev, proj, cfg, every)]
         timed += [lambda: cost_map(model, bev, proj, banded, frac), lambda: onnx_box(bev, proj, cfg, frac)]
-        t_new, t_old, t_onnx, t_onnx_all, t_box1, t_onnx_box = interleaved_ms(timed, 20)
+        t_new, t_old, t_onnx, t_onnx_all, t_bands, t_onnx_box = interleaved_ms(timed, 20)
         f_new, f_old, f_onnx = (FASTEST[id(fn)] for fn in timed[:3])
-        f_box1, f_onnx_box = (FASTEST[id(fn)] for fn in timed[4:])
+        f_bands, f_onnx_box = (FASTEST[id(fn)] for fn in timed[4:])
         d_onnx = float(np.abs(onnx(bev, proj, cfg, frac).cost - fast.cost).max())
         same = bool(np.array_equal(cost_map(model, bev, proj, banded, frac).cost, fast.cost))
         # The same two on one thread, in CPU time: a busy machine preempts a thread rather than slowing it, so the
@@ -147,7 +147,7 @@ def main() -> None:
         cv2.setNumThreads(1)
         onnx1 = OnnxCosts(Path(tmp) / "export", threads=1)
         onnx1_box = OnnxCosts(Path(tmp) / "export1", threads=1)
-        c_new, c_onnx, c_box1, c_onnx_box = interleaved_ms([
+        c_new, c_onnx, c_bands, c_onnx_box = interleaved_ms([
             lambda: cost_map(model, bev, proj, cfg, frac), lambda: onnx1(bev, proj, cfg, frac),
             lambda: cost_map(model, bev, proj, banded, frac), lambda: onnx1_box(bev, proj, cfg, frac)], 15,
             clock=time.thread_time)
@@ -156,8 +156,8 @@ def main() -> None:
     # The cost map alone, no onnxruntime call between: its thread pool and torch's OpenMP one may fight when
     # interleaved, on 2 cores.
     timed = [lambda: cost_map(model, bev, proj, cfg, frac), lambda: cost_map(model, bev, proj, banded, frac)]
-    a_new, a_box1 = interleaved_ms(timed, 20)
-    fa_new, fa_box1 = (FASTEST[id(fn)] for fn in timed)
+    a_new, a_bands = interleaved_ms(timed, 20)
+    fa_new, fa_bands = (FASTEST[id(fn)] for fn in timed)
     t_ref = median_ms(lambda: cost_map_per_tile(model, bev, proj, cfg), 5)
     print(f"torch, the seen box: {t_new:.1f} ms median (target <= 15 ms) vs the baseline (before issue 31) "
           f"{t_old:.1f} ms: {t_old / t_new:.2f}x; max |cost difference| {np.abs(fast.cost - before.cost).max():.2e}")
@@ -168,13 +168,13 @@ def main() -> None:
           f"{t_new / t_onnx:.2f}x (target >= 1.0); max |cost difference| {d_onnx:.2e} (target <= 1e-4)")
     print(f"one thread, CPU time: onnxruntime {c_onnx:.1f} ms vs torch {c_new:.1f} ms: {c_new / c_onnx:.2f}x")
     print(f"onnxruntime with every tile seen (the whole BEV, as the graph computed before): {t_onnx_all:.1f} ms")
-    print(f"row bands vs one box, interleaved with onnxruntime: torch {t_box1:.1f} vs {t_new:.1f} ms median "
-          f"({t_new / t_box1:.2f}x; fastest {f_box1:.1f} vs {f_new:.1f}), same costs bit for bit: {same}; "
+    print(f"row bands vs one box, interleaved with onnxruntime: torch {t_bands:.1f} vs {t_new:.1f} ms median "
+          f"({t_new / t_bands:.2f}x; fastest {f_bands:.1f} vs {f_new:.1f}), same costs bit for bit: {same}; "
           f"onnxruntime {t_onnx:.1f} vs {t_onnx_box:.1f} ms ({t_onnx_box / t_onnx:.2f}x; fastest {f_onnx:.1f} vs "
           f"{f_onnx_box:.1f})")
-    print(f"  torch alone (no onnxruntime call between): {a_box1:.1f} vs {a_new:.1f} ms median ({a_new / a_box1:.2f}x; "
-          f"fastest {fa_box1:.1f} vs {fa_new:.1f})")
-    print(f"  one thread, CPU time: torch {c_box1:.1f} vs {c_new:.1f} ms ({c_new / c_box1:.2f}x), onnxruntime "
+    print(f"  torch alone (no onnxruntime call between): {a_bands:.1f} vs {a_new:.1f} ms median ({a_new / a_bands:.2f}x; "
+          f"fastest {fa_bands:.1f} vs {fa_new:.1f})")
+    print(f"  one thread, CPU time: torch {c_bands:.1f} vs {c_new:.1f} ms ({c_new / c_bands:.2f}x), onnxruntime "
           f"{c_onnx:.1f} vs {c_onnx_box:.1f} ms ({c_onnx_box / c_onnx:.2f}x)")
     # What the closed loop saves, bit for bit: only the box around the seen tiles, from a BEV warped only as far
     # down as they and the seen pixels reach, against the pass over every tile of the whole BEV.

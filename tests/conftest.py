@@ -43,7 +43,7 @@ SLOW_MODULES = {"test_cli.py", "test_recordings.py", "ingest/test_inputs.py", "i
 # tests/adapt ~300 s, the robots' end-to-end file ~300 s, no other file two minutes.
 SHARED_UNITS = ("tests/adapt",)
 FIRST_UNITS = ("tests/evaluate/test_evaluate_cli.py", "tests/evaluate/test_evaluate_rows.py", "tests/adapt",
-               "tests/test_robots.py")
+               "tests/test_robots.py", "tests/test_executors_ray.py")
 
 
 def unit_of(nodeid: str) -> str:

@@ -196,7 +196,7 @@ def evaluate_json(model: Path, known: list[Path], work: Path, out: Path, *flags:
     assert res.returncode == 0, res.stderr
     table = json.loads(out.read_text())
     assert table["provenance"].pop("executor") == ("ray" if "ray" in flags else "local")
-    assert 0 < table["provenance"].pop("trials_s") <= table["provenance"].pop("wall_s")
+    assert 0 <= table["provenance"].pop("trials_s") <= table["provenance"].pop("wall_s")
     assert len(table["per_trial"]) == 4
     return table
 

@@ -122,6 +122,27 @@ def test_bev_graph_finds_the_seen_box_in_the_valid_fraction(exported, trained_mo
             assert got.cost[got.valid].std() > 0.005, name
 
 
+def test_a_tiles_table_may_lack_only_the_newer_fields(exported, trained_model, env1_bev, tmp_path):
+    """export.json's tiles: an earlier export without the graph's bands loads (as the one box it computed) and gives
+    the same costs to a caller whose bands or band search differ; one that lacks a geometry field is refused."""
+    bev, proj = env1_bev
+    frac = tile_valid_fraction(proj.valid, CostMapConfig())
+    want = OnnxCosts(exported)(bev, proj, CostMapConfig(), frac).cost
+    older = tmp_path / "older"
+    shutil.copytree(exported, older)
+    meta = json.loads((older / META_FILE).read_text())
+    del meta["tiles"]["max_bands"]
+    (older / META_FILE).write_text(json.dumps(meta))
+    onnx = OnnxCosts(older)
+    assert onnx.cfg.max_bands == 1
+    got = onnx(bev, proj, CostMapConfig(max_bands=3, pass_px=0), frac).cost
+    assert np.array_equal(got, want)
+    del meta["tiles"]["stride_px"]
+    (older / META_FILE).write_text(json.dumps(meta))
+    with pytest.raises(WorkbenchError, match="lacks stride_px"):
+        OnnxCosts(older)
+
+
 def test_export_json_says_how_to_call_both_graphs(exported, trained_model):
     meta = read_artifact(exported)
     assert meta["source_model"]["sha256"] == sha256(trained_model)

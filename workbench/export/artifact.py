@@ -50,7 +50,7 @@ class ExportConfig:
     bev: BevConfig = field(default_factory=BevConfig)  # the BEV the graph takes: its size is fixed in the graph
     costmap: CostMapConfig = field(default_factory=CostMapConfig)  # tiles, stride, min_valid, unknown cost
     # bev_cost.onnx's row bands of equal tile-row counts (its `max_bands`; torch's cost map keeps its own): measured
-    # idle, onnxruntime ran 3 bands 1.07x as fast as the one box on 2 threads, 1.13x on one (bench/costmap.py)
+    # idle over five runs, onnxruntime ran 3 bands 1.07-1.19x as fast as the one box (bench/costmap.py)
     graph_bands: int = 3
 
     def graph_costmap(self) -> CostMapConfig:

@@ -37,9 +37,16 @@ def read_artifact(folder: str | Path) -> dict[str, Any]:
     return meta
 
 
-def _config(cls: type, table: dict[str, Any]) -> Any:
-    """The config a table of export.json records (a field it does not, as an earlier export's `max_bands`: the
-    default)."""
+# Fields an earlier export's tables do not record, read as their defaults: the graph's row bands (an export
+# without them computed the one box) and the band search's pass cost (which no graph uses).
+_NEWER = {"max_bands", "pass_px"}
+
+
+def _config(cls: type, table: dict[str, Any], folder: Path) -> Any:
+    """The config a table of export.json records; only a field newer than the export may be missing."""
+    missing = [f.name for f in fields(cls) if f.name not in table and f.name not in _NEWER]
+    if missing:
+        raise WorkbenchError(f"{META_FILE} lacks {', '.join(missing)}", folder)
     return cls(**{f.name: table[f.name] for f in fields(cls) if f.name in table})
 
 
@@ -50,13 +57,13 @@ class OnnxCosts:
     def __init__(self, folder: str | Path, threads: int = 0):
         self.folder = Path(folder)
         self.meta = read_artifact(self.folder)
-        self.bev_cfg: BevConfig = _config(BevConfig, self.meta["bev"])
-        self.cfg: CostMapConfig = _config(CostMapConfig, self.meta["tiles"])
+        self.bev_cfg: BevConfig = _config(BevConfig, self.meta["bev"], self.folder)
+        self.cfg: CostMapConfig = _config(CostMapConfig, self.meta["tiles"], self.folder)
         self.session = session(self.folder / BEV_FILE, threads)
 
     def __call__(self, bev: np.ndarray, proj: BevProjector, cfg: CostMapConfig, frac: np.ndarray) -> CostMap:
-        # The graph's row bands change no cost (only which pixels are convolved): any caller's max_bands will do.
-        if proj.cfg != self.bev_cfg or replace(cfg, max_bands=self.cfg.max_bands) != self.cfg:
+        # The bands and their search change no cost (only which pixels are convolved): any caller's will do.
+        if proj.cfg != self.bev_cfg or replace(cfg, max_bands=self.cfg.max_bands, pass_px=self.cfg.pass_px) != self.cfg:
             raise WorkbenchError(f"the export is for {self.bev_cfg} and {self.cfg}, not {proj.cfg} and {cfg}",
                                  self.folder)
         cost = self.session.run(["cost"], {"bev": np.ascontiguousarray(bev, np.uint8),

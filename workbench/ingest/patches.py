@@ -37,7 +37,9 @@ def decode_image(msg, msgtype: str) -> np.ndarray | None:
 
 def decode_compressed(data: Any) -> np.ndarray | None:
     """BGR pixels of a CompressedImage's image bytes (any buffer, read in place); None if undecodable."""
-    pixels = np.frombuffer(data, np.uint8)
+    # A reader's decoded message may hold the bytes as a list or array of ints rather than a buffer.
+    buffer = data if isinstance(data, (bytes, bytearray, memoryview)) else bytes(np.asarray(data, np.uint8))
+    pixels = np.frombuffer(buffer, np.uint8)
     if pixels.size == 0:  # an empty frame: cv2.imdecode refuses it with an assertion, not None
         return None
     return cv2.imdecode(pixels, cv2.IMREAD_COLOR)

@@ -6,10 +6,10 @@ in the first pass, its pixels in the second), and building the message copies it
 Only a message of exactly the standard layout is read here, and only where every decoder the readers use would
 give the very same values (and would decode it at all: what they refuse is decoded, and refused, as before):
 little-endian CDR or ROS1, text that is valid UTF-8 (and, in CDR, ends in its NUL), no byte after the last field
-(CDR: no more than its up to 3 bytes of padding), and (ROS1) a stamp that is the same read signed or unsigned.
-Anything else returns None, and the caller decodes the message as before. That the log's definition of the type
-is the standard one is checked on the first message (`ImuReader`, `FrameReader`): both ways must agree, else every
-message of the log is decoded."""
+(a CDR CompressedImage: no more than its up to 3 bytes of padding to 4), and (ROS1) a stamp that is the same read
+signed or unsigned. Anything else returns None, and the caller decodes the message as before. That the log's
+definition of the type is the standard one is checked on the first message (`ImuReader`, `FrameReader`): both ways
+must agree, else every message of the log is decoded."""
 
 from __future__ import annotations
 

@@ -30,9 +30,11 @@ class CostMapConfig:
     unknown_cost: float = 1.0  # cost of unknown ground: exp(-u) at u = 0, the worst a softplus utility gives
     # Row bands the seen tiles are computed in at most, each across its own columns (`seen_bands`; the exported
     # graph's are of equal row counts, `ExportConfig.graph_bands`): the seen tiles form a diamond, and on the paper's
-    # BEV 2 bands cover ~10 % fewer pixels than their one box, 3 ~12 %. Any value gives the same bits for a valid
-    # tile. 1, the one box: in torch, measured idle, 3 bands were slower (0.94x on 2 threads, 0.97x on one: each
-    # pass's thread start-up and weight reorders cost more than the pixels save); onnxruntime gains (1.07-1.13x).
+    # BEV 2 bands cover ~10 % fewer pixels than their one box, 3 ~12 %. On the fully convolutional path any value
+    # gives the same bits for a valid tile (tested); the per-tile path (padded models) embeds each band's tiles
+    # apart, the same within 1e-4. 1, the one box: in torch, measured idle over five runs, 3 bands were no faster
+    # (0.86-1.09x on 2 threads, 0.97-1.09x on one: each pass's thread start-up costs about what the pixels save),
+    # while onnxruntime's were 1.07-1.19x in every run (bench/costmap.py).
     max_bands: int = 1
     # A pass's own cost beyond its pixels', in pixels: ~0.1 ms of one core, what ~4k BEV pixels' convolutions take
     # (bench/costmap.py, one thread in CPU time: 1-4 bands 20.8, 19.1, 18.9, 18.7 ms): a band is split off only
@@ -118,6 +120,8 @@ def seen_bands(frac: np.ndarray, cfg: CostMapConfig) -> list[tuple[slice, slice]
     r0, n = box[0].start, box[0].stop - box[0].start
     if n == 0:
         return []
+    if cfg.max_bands == 1:  # the one box (the search below would find it too)
+        return [box]
     seen = valid[box[0]]
     any_seen = seen.any(1)  # each row's first and last valid column (a row with none: past either end)
     lo = np.where(any_seen, seen.argmax(1), frac.shape[1])
