@@ -17,9 +17,9 @@ from .wire import FrameReader
 
 def decode_image(msg, msgtype: str) -> np.ndarray | None:
     """BGR pixels of a CompressedImage or Image message; None if undecodable."""
-    data = np.frombuffer(bytes(msg.data), np.uint8)
     if msgtype.endswith("CompressedImage"):
-        return decode_compressed(data)
+        return decode_compressed(msg.data)
+    data = np.frombuffer(bytes(msg.data), np.uint8)
     if data.size == 0:  # an empty frame: cv2.imdecode refuses it with an assertion, not None
         return None
     h, w, step, enc = int(msg.height), int(msg.width), int(msg.step), str(msg.encoding).lower()
@@ -37,9 +37,11 @@ def decode_image(msg, msgtype: str) -> np.ndarray | None:
 
 def decode_compressed(data: Any) -> np.ndarray | None:
     """BGR pixels of a CompressedImage's image bytes (any buffer, read in place); None if undecodable."""
-    # A reader's decoded message may hold the bytes as a list or array of ints rather than a buffer.
-    buffer = data if isinstance(data, (bytes, bytearray, memoryview)) else bytes(np.asarray(data, np.uint8))
-    pixels = np.frombuffer(buffer, np.uint8)
+    # Bytes or a view are read in place, a decoder's uint8 array as it is; a list of ints (some decoders) is made one.
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        pixels = np.frombuffer(data, np.uint8)
+    else:
+        pixels = np.ascontiguousarray(data, np.uint8).reshape(-1)
     if pixels.size == 0:  # an empty frame: cv2.imdecode refuses it with an assertion, not None
         return None
     return cv2.imdecode(pixels, cv2.IMREAD_COLOR)
